@@ -1,0 +1,51 @@
+"""ament_python package definition of cp_walking (also installable with plain pip)."""
+
+from glob import glob
+
+from setuptools import setup
+
+PACKAGE = "cp_walking"
+
+NODES = {
+    "footstep_planner": "cp_walking.nodes.footstep_planner_node:main",
+    "state_estimator": "cp_walking.nodes.state_estimator_node:main",
+    "cp_controller": "cp_walking.nodes.cp_controller_node:main",
+    "zmp_admittance_controller": "cp_walking.nodes.zmp_admittance_node:main",
+    "sim_bridge": "sim_bridge.node:main",
+    "recorder": "cp_walking.bags.recorder_node:main",
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=[PACKAGE, f"{PACKAGE}.nodes", f"{PACKAGE}.bags", "sim_bridge"],
+    package_data={"sim_bridge": ["model/*.xml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+    ],
+    python_requires=">=3.11",
+    install_requires=[
+        "ros-jazzy-rclpy[fastrtps]>=7.1,<8",
+        "ros-jazzy-common-interfaces>=5.3,<6",
+        "numpy>=1.26,<3",
+        "mujoco>=3.2,<5",
+        "pin>=3.3,<5",
+        "mcap>=1.2,<2",
+        "mcap-ros2-support>=0.5,<1",
+        "rosbags>=0.10,<1",
+        "PyYAML>=6,<7",
+        "matplotlib>=3.8,<4",
+    ],
+    extras_require={"dev": ["pytest>=8", "ruff>=0.6"]},
+    zip_safe=True,
+    maintainer="cp_walking developers",
+    maintainer_email="cp-walking@example.com",
+    description="Capture Point walking control for a position-controlled biped (ROS 2 Jazzy).",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [f"{name}={target}" for name, target in NODES.items()]
+        + ["cp-walking=cp_walking.cli:main"],
+    },
+)
