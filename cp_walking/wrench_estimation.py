@@ -1,0 +1,230 @@
+"""Ground-reaction wrench, ZMP, z̈ and L̇ estimates from foot F/T sensors (paper sec. III, VI).
+
+Sensor convention: a foot F/T sensor reports force ``f_s`` (N) and torque ``t_s`` (Nm) at the
+sensor origin, in the sensor frame, as the wrench the sole exerts on the leg (standing upright:
+``f_z > 0``). Everything else is in the world frame (z up, ground at ``z = 0``), torques are
+always given *about a stated world point* ``o``.
+
+All functions run every 1 ms tick, so the 3-vector algebra is plain float math (``np.cross``
+on (3,) arrays costs several microseconds).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from cp_walking.validation import require_finite, require_finite_scalar, require_positive
+
+G = 9.81
+DEFAULT_MIN_FZ_N = 5.0
+
+
+class InsufficientNormalForceError(ValueError):
+    """The vertical force is too small for a centre of pressure to exist (no contact)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ZmpEstimate:
+    """ZMP estimate of the whole robot from the foot wrenches.
+
+    ``zmp`` (2,) m on the ground plane; ``force`` (3,) N total ground reaction of the feet used;
+    ``valid`` False when no foot carries more than the minimum normal force (then ``zmp`` is the
+    reference point's xy and must not be used); ``left_used`` / ``right_used`` tell which feet
+    entered the estimate.
+    """
+
+    zmp: NDArray[np.float64]
+    force: NDArray[np.float64]
+    valid: bool
+    left_used: bool
+    right_used: bool
+
+
+def _vec3(name: str, value: ArrayLike) -> NDArray[np.float64]:
+    arr = require_finite(name, value)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got {arr.shape}")
+    return arr
+
+
+def sensor_wrench_to_world(
+    force_s: ArrayLike,
+    torque_s: ArrayLike,
+    sensor_pos: ArrayLike,
+    sensor_rot: ArrayLike,
+    about: ArrayLike,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Express a sensor wrench in the world frame about the world point ``about``.
+
+    ``force_s``, ``torque_s`` (3,) N, Nm in the sensor frame at the sensor origin;
+    ``sensor_pos`` (3,) m and ``sensor_rot`` (3, 3) (sensor-to-world rotation) give the sensor
+    pose. Returns ``(f_w, t_o)`` with ``f_w = R f_s`` and ``t_o = R t_s + (s - o) x f_w``.
+    """
+    f_s = _vec3("force_s", force_s)
+    t_s = _vec3("torque_s", torque_s)
+    s = _vec3("sensor_pos", sensor_pos)
+    o = _vec3("about", about)
+    rot = require_finite("sensor_rot", sensor_rot)
+    if rot.shape != (3, 3):
+        raise ValueError(f"sensor_rot must have shape (3, 3), got {rot.shape}")
+    f_w = rot @ f_s
+    t_w = rot @ t_s
+    fx, fy, fz = float(f_w[0]), float(f_w[1]), float(f_w[2])
+    rx, ry, rz = float(s[0] - o[0]), float(s[1] - o[1]), float(s[2] - o[2])
+    torque = np.array(
+        (
+            t_w[0] + ry * fz - rz * fy,
+            t_w[1] + rz * fx - rx * fz,
+            t_w[2] + rx * fy - ry * fx,
+        )
+    )
+    return f_w, torque
+
+
+def ground_reaction_wrench(
+    force_s: ArrayLike,
+    torque_s: ArrayLike,
+    sensor_pos: ArrayLike,
+    sensor_rot: ArrayLike,
+    about: ArrayLike,
+    sole_mass: float = 0.0,
+    sole_com_s: ArrayLike | None = None,
+    g: float = G,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """World ground-reaction wrench on the robot through one foot, about the point ``about``.
+
+    The sole below the sensor (mass ``sole_mass`` kg, CoM ``sole_com_s`` (3,) m in the sensor
+    frame) is assumed *at rest* while in contact, so its equilibrium gives
+    ``ground reaction = sensor wrench + sole weight``: the upward force ``m_s g`` applied at the
+    sole CoM is added (``f += (0, 0, m_s g)``, ``t_o += (c - o) x (0, 0, m_s g)``). During swing
+    the sole accelerates and this compensation is only approximate (the reading is then not a
+    ground reaction anyway). ``sole_mass = 0`` (default) skips the compensation.
+    """
+    f_w, t_o = sensor_wrench_to_world(force_s, torque_s, sensor_pos, sensor_rot, about)
+    m_s = require_finite_scalar("sole_mass", sole_mass)
+    if m_s < 0.0:
+        raise ValueError(f"sole_mass must be >= 0, got {m_s!r}")
+    if m_s == 0.0:
+        return f_w, t_o
+    if sole_com_s is None:
+        raise ValueError("sole_com_s is required when sole_mass > 0")
+    c_s = _vec3("sole_com_s", sole_com_s)
+    w = m_s * require_positive("g", g)
+    rot = np.asarray(sensor_rot, dtype=float)
+    c = rot @ c_s + np.asarray(sensor_pos, dtype=float) - np.asarray(about, dtype=float)
+    # (c - o) x (0, 0, w) = (c_y w, -c_x w, 0)
+    f_w[2] += w
+    t_o[0] += float(c[1]) * w
+    t_o[1] -= float(c[0]) * w
+    return f_w, t_o
+
+
+def _cop(f: NDArray, t: NDArray, o: NDArray, plane_z: float) -> NDArray[np.float64]:
+    dz = plane_z - float(o[2])
+    fz = float(f[2])
+    return np.array(
+        (
+            float(o[0]) + (-float(t[1]) + dz * float(f[0])) / fz,
+            float(o[1]) + (float(t[0]) + dz * float(f[1])) / fz,
+        )
+    )
+
+
+def foot_cop(
+    force_w: ArrayLike,
+    torque_w_about_o: ArrayLike,
+    o: ArrayLike,
+    plane_z: float = 0.0,
+    min_fz: float = DEFAULT_MIN_FZ_N,
+) -> NDArray[np.float64]:
+    """Centre of pressure (2,) m on the plane ``z = plane_z`` of a wrench given about point ``o``.
+
+    The CoP ``p = (p_x, p_y, plane_z)`` is where the horizontal moment vanishes. Moving the
+    torque from ``o`` to ``p``: ``t_p = t_o + (o - p) x f``; with ``d = o - p``:
+    ``t_p,x = t_x + d_y f_z - d_z f_y = 0`` and ``t_p,y = t_y + d_z f_x - d_x f_z = 0`` give::
+
+        p_x = o_x + (-t_y + (plane_z - o_z) f_x) / f_z
+        p_y = o_y + ( t_x + (plane_z - o_z) f_y) / f_z
+
+    The free yaw moment ``t_p,z`` does not enter. Raises :class:`InsufficientNormalForceError`
+    when ``f_z < min_fz`` (N): no contact, the CoP is undefined.
+    """
+    f = _vec3("force_w", force_w)
+    t = _vec3("torque_w_about_o", torque_w_about_o)
+    p = _vec3("o", o)
+    pz = require_finite_scalar("plane_z", plane_z)
+    if not f[2] >= min_fz:
+        raise InsufficientNormalForceError(f"f_z = {float(f[2]):.3g} N < min_fz = {min_fz} N")
+    return _cop(f, t, p, pz)
+
+
+def zmp_from_wrenches(
+    force_left: ArrayLike,
+    torque_left: ArrayLike,
+    force_right: ArrayLike,
+    torque_right: ArrayLike,
+    o: ArrayLike,
+    plane_z: float = 0.0,
+    min_fz: float = DEFAULT_MIN_FZ_N,
+) -> ZmpEstimate:
+    """Robot ZMP (paper Fig. 6: "ZMP p from the wrenches W_l,r") from both world foot wrenches.
+
+    Both torques must be about the same world point ``o`` (3,). A foot enters the estimate when
+    its ``f_z >= min_fz`` (N); with two feet the forces and torques are summed and the CoP of
+    the total wrench is taken (double-support ZMP), with one foot it is that foot's CoP. With no
+    foot in contact the estimate is flagged ``valid=False`` (``zmp`` = ``o`` xy, force = sum).
+    """
+    fl = _vec3("force_left", force_left)
+    tl = _vec3("torque_left", torque_left)
+    fr = _vec3("force_right", force_right)
+    tr = _vec3("torque_right", torque_right)
+    p = _vec3("o", o)
+    pz = require_finite_scalar("plane_z", plane_z)
+    use_l = bool(fl[2] >= min_fz)
+    use_r = bool(fr[2] >= min_fz)
+    if use_l and use_r:
+        f, t = fl + fr, tl + tr
+    elif use_l:
+        f, t = fl, tl
+    elif use_r:
+        f, t = fr, tr
+    else:
+        return ZmpEstimate(p[:2].copy(), fl + fr, False, False, False)
+    return ZmpEstimate(_cop(f, t, p, pz), f.copy(), True, use_l, use_r)
+
+
+def vertical_acceleration(f_z_total: float, mass: float, g: float = G) -> float:
+    """Estimated vertical CoM acceleration ``z̈ = F_z / m - g`` (m/s^2, paper sec. III).
+
+    ``f_z_total`` N total vertical ground reaction, ``mass`` kg robot mass.
+    """
+    fz = require_finite_scalar("f_z_total", f_z_total)
+    return fz / require_positive("mass", mass) - require_finite_scalar("g", g)
+
+
+def angular_momentum_rate(
+    force_total: ArrayLike, com: ArrayLike, zmp: ArrayLike, plane_z: float = 0.0
+) -> NDArray[np.float64]:
+    """Rate of angular momentum about the CoM (3,) Nm: ``L̇ = (p - c) x F``, ``p = (zmp, plane_z)``.
+
+    Gravity acts at the CoM and the ground wrench has no horizontal moment about the ZMP, so the
+    horizontal components are exact; the z component uses the same formula and ignores the free
+    yaw torque about the ZMP. ``force_total`` (3,) N, ``com`` (3,) m, ``zmp`` (2,) m.
+
+    Relation to the paper (eq. 13, sec. III estimate ``L̇_y = F_x z - F_z (x - p_x)`` with ``z``
+    the CoM height above the plane): the paper's ``L̇_y`` equals ``-L̇_y`` returned here, and the
+    lateral counterpart ``F_y z - F_z (y - p_y)`` equals ``+L̇_x`` returned here
+    (``lip.multibody_moment_terms`` does this sign mapping).
+    """
+    f = _vec3("force_total", force_total)
+    c = _vec3("com", com)
+    p = require_finite("zmp", zmp)
+    if p.shape != (2,):
+        raise ValueError(f"zmp must have shape (2,), got {p.shape}")
+    pz = require_finite_scalar("plane_z", plane_z)
+    rx, ry, rz = float(p[0] - c[0]), float(p[1] - c[1]), pz - float(c[2])
+    fx, fy, fz = float(f[0]), float(f[1]), float(f[2])
+    return np.array((ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx))
