@@ -1,0 +1,189 @@
+"""Pure MuJoCo wrapper of the biped (no ROS): stepping, sensor reads and ground truth.
+
+Runs at 1 kHz, so all ids and address slices are resolved once in ``__init__``.
+Units: m, s, N, Nm, rad. Quaternions are w x y z.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+DEFAULT_MODEL_PATH: Path = Path(__file__).resolve().parent / "model" / "biped.xml"
+JOINT_NAMES: tuple[str, ...] = tuple(
+    f"{side}_{j}"
+    for side in ("left", "right")
+    for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+)
+SIDES: tuple[str, str] = ("left", "right")
+
+
+def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
+    sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+    if sid < 0:
+        raise ValueError(f"sensor '{name}' not in model")
+    adr = int(model.sensor_adr[sid])
+    return slice(adr, adr + int(model.sensor_dim[sid]))
+
+
+def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
+    i = mujoco.mj_name2id(model, obj, name)
+    if i < 0:
+        raise ValueError(f"'{name}' not in model")
+    return int(i)
+
+
+class BipedSim:
+    """MuJoCo simulation of the biped with name-based, preallocated accessors."""
+
+    def __init__(self, model_path: str | Path = DEFAULT_MODEL_PATH) -> None:
+        self.model = mujoco.MjModel.from_xml_path(str(model_path))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        J = mujoco.mjtObj
+        jids = [_id(m, J.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+        self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
+        self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
+        if not np.array_equal(self._qadr, np.arange(7, 19)):
+            raise ValueError("joint qpos layout differs from (free base, 12 joints)")
+        self._act = np.array([_id(m, J.mjOBJ_ACTUATOR, n) for n in JOINT_NAMES])
+        if not np.array_equal(self._act, np.arange(12)):
+            raise ValueError("actuator order differs from JOINT_NAMES")
+        self._base_body = _id(m, J.mjOBJ_BODY, "pelvis")
+        self._imu = tuple(_sensor_slice(m, n) for n in ("imu_quat", "imu_gyro", "imu_acc"))
+        self._ft = {
+            s: (_sensor_slice(m, f"{s}_foot_ft_force"), _sensor_slice(m, f"{s}_foot_ft_torque"))
+            for s in SIDES
+        }
+        self._ft_site = {s: _id(m, J.mjOBJ_SITE, f"{s}_foot_ft_site") for s in SIDES}
+        self._sole_site = {s: _id(m, J.mjOBJ_SITE, f"{s}_sole_site") for s in SIDES}
+        self._sole_geom = {s: _id(m, J.mjOBJ_GEOM, f"{s}_sole_geom") for s in SIDES}
+        self._floor = _id(m, J.mjOBJ_GEOM, "floor")
+        self._sole_ids = np.array(sorted(self._sole_geom.values()))
+        if self._floor != 0:
+            raise ValueError("the floor must be the first geom")
+        # subtree CoM of the pelvis = whole robot (world body excluded)
+        self.total_mass = float(m.body_subtreemass[self._base_body])
+        self._cf = np.zeros(6)
+        self._ctrl_lo = m.actuator_ctrlrange[:, 0].copy()
+        self._ctrl_hi = m.actuator_ctrlrange[:, 1].copy()
+        mujoco.mj_forward(m, self.data)
+
+    # --- time -------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulation time (s)."""
+        return float(self.data.time)
+
+    @property
+    def timestep(self) -> float:
+        """Integration step (s)."""
+        return float(self.model.opt.timestep)
+
+    # --- stepping ---------------------------------------------------------------------------
+    def reset(
+        self, q_joints: NDArray[np.float64], base_xy_yaw: tuple[float, float, float] = (0, 0, 0)
+    ) -> None:
+        """Joints to ``q_joints`` (rad), base level at (x, y, yaw), lowest sole bottom at z=0."""
+        q = np.asarray(q_joints, dtype=float)
+        if q.shape != (12,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q_joints must be 12 finite angles, got {q!r}")
+        x, y, yaw = (float(v) for v in base_xy_yaw)
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[0:3] = (x, y, 0.0)
+        d.qpos[3:7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        d.qpos[7:19] = q
+        mujoco.mj_kinematics(self.model, d)
+        lowest = min(self._sole_bottom_z(s) for s in SIDES)
+        d.qpos[2] = -lowest
+        d.ctrl[:] = q
+        mujoco.mj_forward(self.model, d)
+
+    def _sole_bottom_z(self, side: str) -> float:
+        """Lowest corner height of the sole box (m) in the current kinematics."""
+        g = self._sole_geom[side]
+        half = self.model.geom_size[g]
+        R = self.data.geom_xmat[g].reshape(3, 3)
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return float(np.min(self.data.geom_xpos[g][2] + (corners * half) @ R[2]))
+
+    def step(self, q_command: NDArray[np.float64]) -> None:
+        """Set the 12 position targets (rad, clipped to ctrlrange) and advance one time step."""
+        np.clip(q_command, self._ctrl_lo, self._ctrl_hi, out=self.data.ctrl)
+        mujoco.mj_step(self.model, self.data)
+
+    # --- measurements -----------------------------------------------------------------------
+    def joint_positions(self) -> NDArray[np.float64]:
+        """Joint angles (rad), (12,)."""
+        return self.data.qpos[7:19].copy()
+
+    def joint_velocities(self) -> NDArray[np.float64]:
+        """Joint velocities (rad/s), (12,)."""
+        return self.data.qvel[6:18].copy()
+
+    def joint_efforts(self) -> NDArray[np.float64]:
+        """Actuator torques (Nm), (12,)."""
+        return self.data.actuator_force[:12].copy()
+
+    def imu(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """IMU: orientation quat (w x y z), gyro (rad/s, site frame), specific force (m/s^2)."""
+        s = self.data.sensordata
+        return s[self._imu[0]].copy(), s[self._imu[1]].copy(), s[self._imu[2]].copy()
+
+    def foot_wrench(self, side: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """F/T sensor: force (N) and torque (Nm) that the sole exerts on the ankle.
+
+        At the sensor site origin, in the sensor site frame. MuJoCo's force/torque sensors give
+        the wrench the parent (ankle) exerts on the child (sole), hence the sign flip. Standing,
+        Fz > 0. The sole's own weight (below the sensor) is not part of the reading.
+        """
+        f, t = self._ft[side]
+        s = self.data.sensordata
+        return -s[f], -s[t]
+
+    # --- ground truth (evaluation only) -----------------------------------------------------
+    def true_com(self) -> NDArray[np.float64]:
+        """Whole-robot CoM in world (m)."""
+        return self.data.subtree_com[self._base_body].copy()
+
+    def true_com_velocity(self) -> NDArray[np.float64]:
+        """Whole-robot CoM velocity in world (m/s)."""
+        # subtree_linvel needs mj_subtreeVel (computed by velocity-dependent sensors or on demand)
+        mujoco.mj_subtreeVel(self.model, self.data)
+        return self.data.subtree_linvel[self._base_body].copy()
+
+    def base_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Pelvis position (m) and orientation quaternion (w x y z) in world."""
+        return self.data.qpos[0:3].copy(), self.data.qpos[3:7].copy()
+
+    def sensor_pose(self, side: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """F/T sensor site position (m) and rotation matrix (3, 3) in world."""
+        i = self._ft_site[side]
+        return self.data.site_xpos[i].copy(), self.data.site_xmat[i].reshape(3, 3).copy()
+
+    def sole_pose(self, side: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Sole site (centre of the sole bottom) position (m) and rotation (3, 3) in world."""
+        i = self._sole_site[side]
+        return self.data.site_xpos[i].copy(), self.data.site_xmat[i].reshape(3, 3).copy()
+
+    def non_foot_floor_contact(self) -> bool:
+        """True if any robot geom other than the two soles touches the floor (a fall)."""
+        pairs = self.data.contact.geom  # (ncon, 2)
+        with_floor = (pairs == self._floor).any(axis=1)
+        others = pairs[with_floor].max(axis=1)  # the floor is geom 0, so the other id is larger
+        return bool(np.any(~np.isin(others, self._sole_ids)))
+
+    def sole_floor_force_truth(self, side: str) -> float:
+        """Sum of the normal contact forces between this sole and the floor (N)."""
+        d = self.data
+        g = self._sole_geom[side]
+        total = 0.0
+        pairs = d.contact.geom
+        for k in np.flatnonzero((pairs.min(axis=1) == self._floor) & (pairs.max(axis=1) == g)):
+            mujoco.mj_contactForce(self.model, d, int(k), self._cf)
+            total += float(self._cf[0])
+        return total
