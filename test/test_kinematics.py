@@ -13,7 +13,8 @@ from cp_walking.kinematics import (
     forward_kinematics,
     standing_configuration,
 )
-from cp_walking.robot_model import RobotModel, pin_q, pin_to_mujoco_q
+from cp_walking.robot_model import RobotModel, mujoco_to_pin_q, pin_q, pin_to_mujoco_q
+from cp_walking.swing import swing_foot_pose
 from cp_walking.validation import NonFiniteInputError
 from sim_bridge.physics import BipedSim
 
@@ -141,3 +142,33 @@ def test_non_finite_inputs_are_rejected(robot, q_stand):
         ik.solve(com, np.zeros(3), 0.0, np.zeros(3), 0.0, 0.0, q_stand)
     with pytest.raises(ValueError):
         ik.solve(np.zeros(2), np.zeros(3), 0.0, np.zeros(3), 0.0, 0.0, q_stand)
+
+
+def test_quasi_static_step_in_mujoco(robot):
+    """IK at every 1 ms tick drives the sim: shift the CoM over the left foot, swing the right
+    foot 0.2 m forward with 15 deg yaw; the robot stays upright and lands where commanded."""
+    sim = BipedSim()
+    sim.reset(standing_configuration(robot))
+    q = mujoco_to_pin_q(sim.data.qpos)
+    pl0, _ = sim.sole_pose("left")
+    pr0, _ = sim.sole_pose("right")
+    c0 = sim.true_com()
+    ik = WholeBodyIK(robot)
+    target = np.array([pr0[0] + 0.2, pr0[1], YAW15])
+    for k in range(2500):
+        t = k * 1e-3
+        a = min(t, 1.0) ** 2 * (3 - 2 * min(t, 1.0))
+        com = c0 + np.array([0.0, 0.9 * a * (pl0[1] - c0[1]), 0.0])
+        s = float(np.clip(t - 1.0, 0.0, 1.0))
+        p, yaw = swing_foot_pose(np.r_[pr0[:2], 0.0], target, s, 0.05)
+        res = ik.solve(com, pl0, 0.0, p, yaw, 0.0, q)
+        assert res.converged
+        q = res.q
+        sim.step(res.joints)
+    assert not sim.non_foot_floor_contact()
+    pr, R = sim.sole_pose("right")
+    assert np.linalg.norm(pr[:2] - target[:2]) < 5e-3
+    assert math.atan2(R[1, 0], R[0, 0]) == pytest.approx(YAW15, abs=5e-3)
+    assert np.linalg.norm(sim.sole_pose("left")[0] - pl0) < 2e-3  # stance foot did not slip
+    assert np.linalg.norm(sim.true_com() - com) < 3e-3
+    assert sim.foot_wrench("right")[0][2] > 10.0  # landed foot carries load
