@@ -113,6 +113,8 @@ class BipedSim:
 
     def step(self, q_command: NDArray[np.float64]) -> None:
         """Set the 12 position targets (rad, clipped to ctrlrange) and advance one time step."""
+        if not np.isfinite(q_command).all():
+            raise ValueError(f"q_command is not finite: {q_command!r}")
         np.clip(q_command, self._ctrl_lo, self._ctrl_hi, out=self.data.ctrl)
         mujoco.mj_step(self.model, self.data)
 

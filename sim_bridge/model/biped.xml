@@ -9,12 +9,14 @@
     *_hip_pitch   axis +y  positive = leg swings backward (hip flexion is negative)
     *_knee        axis +y  positive = flexion (range [0, 2.4]: no hyperextension)
     *_ankle_pitch axis +y  positive = toes down
-    *_ankle_roll  axis +x  positive = sole's +y edge up... (foot rotates about +x)
+    *_ankle_roll  axis +x  positive = the sole's +y (left) edge goes up
   The three hip axes intersect at the hip centre, the two ankle axes at the ankle centre.
   Below the ankle roll link sits the 6-axis F/T sensor (site *_foot_ft_site, origin of the light
   sole body *_sole); *_sole_site is the centre of the sole's bottom face (the kinematic foot frame).
   Inertias are given explicitly (inertial elements) so MuJoCo and pinocchio use identical values;
   geoms only serve collision and display.
+  Actuators: stiff position servos kp=1e5 Nm/rad, kv=300 Nm s/rad (velocity lag kv/kp = 3 ms),
+  |tau| <= 400 Nm, ctrlrange = joint range; joint armature 0.2 kg m^2, damping 2 Nm s/rad.
   Collision: floor contype=1 conaffinity=1; robot geoms contype=0 conaffinity=1, so every robot
   geom touches the floor but no two robot geoms collide with each other.
 -->
