@@ -1,0 +1,100 @@
+"""CP controller stage (Fig. 6): reference (9)-(10), CP law (5) or (17)-(18), projection (IV).
+
+One call per 1 ms tick. The stage is shared by the ``cp_controller`` node and the in-process
+loop, so both produce the same desired ZMP from the same estimated state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cp_walking.cp_laws import extended_cp_law, lip_cp_law
+from cp_walking.cp_reference import CpReference, build_reference
+from cp_walking.footsteps import FootstepPlan
+from cp_walking.lip import capture_point, omega as lip_omega
+from cp_walking.params import ParamSpec
+from cp_walking.state import CpCommand, EstimatedState
+from cp_walking.support_polygon import project_onto_polygon, support_polygon
+
+LIP = "lip"
+EXTENDED = "extended"
+
+CP_CONTROLLER_PARAMS = (
+    ParamSpec("controller", "str", "CP tracking law: 'lip' (5) or 'extended' (17)-(18)",
+              choices=(LIP, EXTENDED)),
+    ParamSpec("t_ech", "float", "end-of-control-horizon time T_ech of (5)/(18) [s]",
+              minimum=1e-3, maximum=2.0),
+    ParamSpec("com_height", "float", "nominal CoM height z0 of the LIP reference [m]",
+              minimum=0.3, maximum=2.0),
+    ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
+              minimum=0.0, maximum=60.0),
+    ParamSpec("support_margin", "float", "the support polygon used for the projection is the "
+              "hull of the soles shrunk by this margin on every side [m] (0 = the paper's)",
+              minimum=0.0, maximum=0.04),
+    ParamSpec("preview_steps", "int", "footprints after the current one in the backward "
+              "recursion (paper: 3)", minimum=1, maximum=1000),
+)
+
+
+@dataclass(frozen=True)
+class CpControllerConfig:
+    """Validated settings of the CP controller (see :data:`CP_CONTROLLER_PARAMS`)."""
+
+    controller: str
+    t_ech: float
+    com_height: float
+    walk_start_time: float
+    support_margin: float
+    preview_steps: int
+
+    @classmethod
+    def from_params(cls, p: dict) -> CpControllerConfig:
+        return cls(**{s.name: p[s.name] for s in CP_CONTROLLER_PARAMS})
+
+
+class CpControllerStage:
+    """Target CP from the plan, desired ZMP from the CP law, projected onto the support polygon."""
+
+    def __init__(self, plan: FootstepPlan, config: CpControllerConfig, mass: float,
+                 sole_length: float, sole_width: float, g: float = 9.81) -> None:
+        """``mass`` [kg] and the sole size [m] come from the robot model (the MJCF)."""
+        self.config = config
+        self.mass = mass
+        m = config.support_margin
+        self.sole = (sole_length - 2.0 * m, sole_width - 2.0 * m)
+        self.g = g
+        self.omega0 = lip_omega(config.com_height, g)
+        self.reference: CpReference = build_reference(plan, self.omega0,
+                                                      preview=config.preview_steps)
+
+    def plan_time(self, t: float) -> float:
+        """Plan time [s] of sim time ``t`` [s]; negative before the walk starts."""
+        return t - self.config.walk_start_time
+
+    def update(self, state: EstimatedState) -> CpCommand:
+        """One control tick: (10) -> (5) or (17)-(18) -> Euclidean projection (section IV)."""
+        c = self.config
+        tp = max(self.plan_time(state.t), 0.0)
+        xi_d = self.reference.xi_d(tp)
+        xi_target = self.reference.xi_target(tp, c.t_ech)
+        com_xy = state.com[:2]
+        if c.controller == LIP or not state.zmp_valid:
+            # no contact force (flight): (17) is undefined, fall back to the LIP law
+            # LIP baseline: constant omega0, the CP defined with omega0 as well (eq. 2).
+            xi = capture_point(com_xy, state.com_vel[:2], self.omega0)
+            p_d = lip_cp_law(xi, xi_target, self.omega0, c.t_ech)
+        else:
+            p_d = extended_cp_law(
+                state.cp, xi_target, com_xy, float(state.com[2]), float(state.com_vel[2]),
+                state.z_ddot, state.moment_terms, self.mass, c.t_ech, self.g)
+        polygon = support_polygon(state.contact, state.left_foot,
+                                  state.right_foot, *self.sole)
+        if len(polygon) == 0:  # no foot in contact: nothing to project onto
+            p_p, projected = np.asarray(p_d, dtype=float), False
+        else:
+            res = project_onto_polygon(p_d, polygon)
+            p_p, projected = res.point, res.projected
+        return CpCommand(state.t, xi_d, xi_target, np.asarray(p_d, dtype=float), p_p,
+                         projected, self.reference.segment_index(tp))

@@ -1,0 +1,81 @@
+"""Gait timing of a footstep plan: which phase (initial shift, step i, final rest) holds at t.
+
+The paper plans single-support phases only (section II-B): step ``i`` swings one foot for the
+step's duration while the other foot is stance, and the next step starts at the touch-down instant.
+Before the first step a double-support phase of ``t_init`` shifts the CP onto the first stance foot;
+after the last step the robot rests in double support (``t_final``, then forever).
+Times are relative to the start of the plan (s).
+"""
+
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+from cp_walking.footsteps import FootPose, FootstepPlan
+
+INIT = "init"
+STEP = "step"
+FINAL = "final"
+
+
+@dataclass(frozen=True)
+class StepTiming:
+    """Timing and footprints of one planned step (poses in the plan/world frame)."""
+
+    index: int
+    swing_side: str
+    t_start: float
+    duration: float
+    swing_from: FootPose
+    swing_to: FootPose
+    stance: FootPose
+
+
+@dataclass(frozen=True)
+class GaitPhase:
+    """The gait phase at one instant: ``kind`` is INIT, STEP or FINAL.
+
+    ``phase`` is the normalised progress s in [0, 1] of the step (0 outside STEP).
+    """
+
+    kind: str
+    step: StepTiming | None
+    phase: float
+
+
+class GaitSchedule:
+    """Precomputed step timings of a plan; :meth:`phase_at` is O(log n) per call."""
+
+    def __init__(self, plan: FootstepPlan) -> None:
+        self.plan = plan
+        feet = {"left": plan.initial_left, "right": plan.initial_right}
+        timings: list[StepTiming] = []
+        t = plan.t_init
+        for i, step in enumerate(plan.steps):
+            other = "right" if step.side == "left" else "left"
+            target = FootPose(step.x, step.y, step.yaw)
+            timings.append(StepTiming(i, step.side, t, step.duration, feet[step.side], target,
+                                      feet[other]))
+            feet[step.side] = target
+            t += step.duration
+        self.steps: tuple[StepTiming, ...] = tuple(timings)
+        self._starts = [s.t_start for s in timings]
+        self.walk_end = t
+        self.end_time = t + plan.t_final
+        self.final_left = feet["left"]
+        self.final_right = feet["right"]
+
+    def phase_at(self, t: float) -> GaitPhase:
+        """Gait phase at plan time ``t`` (s)."""
+        if t < self.plan.t_init or not self.steps:
+            return GaitPhase(INIT if t < self.walk_end else FINAL, None, 0.0)
+        if t >= self.walk_end:
+            return GaitPhase(FINAL, None, 0.0)
+        i = bisect.bisect_right(self._starts, t) - 1
+        step = self.steps[i]
+        return GaitPhase(STEP, step, min(max((t - step.t_start) / step.duration, 0.0), 1.0))
+
+    def steps_completed(self, t: float) -> int:
+        """Number of steps whose touch-down time lies at or before plan time ``t``."""
+        return sum(1 for s in self.steps if s.t_start + s.duration <= t + 1e-12)

@@ -1,0 +1,99 @@
+"""Parameter specifications shared by the ROS nodes and the in-process loop.
+
+Every tunable lives in ``config/cp_walking.yaml`` in ``node_name: ros__parameters:`` form. The
+nodes declare exactly these specs with rclpy; the in-process loop (``cp-walking simulate``) reads
+the same file through :func:`load_node_params`, so both run the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
+DEFAULT_PARAMS_FILE = CONFIG_DIR / "cp_walking.yaml"
+
+
+class ParameterError(ValueError):
+    """A parameter is missing, of the wrong type or out of range; the message names it."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter: ``kind`` is one of float, int, bool, str, float_list, str_list."""
+
+    name: str
+    kind: str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple[str, ...] = ()
+
+
+def _check_type(node: str, spec: ParamSpec, value: Any) -> Any:
+    where = f"{node}: parameter '{spec.name}'"
+    if spec.kind == "float":
+        if isinstance(value, bool) or not isinstance(value, float):
+            raise ParameterError(f"{where} must be a double (write 1.0, not 1), got {value!r}")
+        if not math.isfinite(value):
+            raise ParameterError(f"{where} must be finite, got {value!r}")
+    elif spec.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{where} must be an integer, got {value!r}")
+    elif spec.kind == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where} must be true or false, got {value!r}")
+    elif spec.kind == "str":
+        if not isinstance(value, str):
+            raise ParameterError(f"{where} must be a string, got {value!r}")
+        if spec.choices and value not in spec.choices:
+            raise ParameterError(f"{where} must be one of {list(spec.choices)}, got {value!r}")
+    elif spec.kind == "str_list":
+        if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
+            raise ParameterError(f"{where} must be a list of strings, got {value!r}")
+        value = list(value)
+    elif spec.kind == "float_list":
+        if not isinstance(value, list | tuple) or not all(
+            isinstance(v, float) and not isinstance(v, bool) for v in value
+        ):
+            raise ParameterError(f"{where} must be a list of doubles, got {value!r}")
+        value = list(value)
+    else:  # pragma: no cover - a programming error in a spec table
+        raise ValueError(f"unknown parameter kind {spec.kind!r}")
+    if spec.kind in ("float", "int"):
+        if spec.minimum is not None and value < spec.minimum:
+            raise ParameterError(f"{where} must be >= {spec.minimum}, got {value!r}")
+        if spec.maximum is not None and value > spec.maximum:
+            raise ParameterError(f"{where} must be <= {spec.maximum}, got {value!r}")
+    return value
+
+
+def validate_params(node: str, specs: tuple[ParamSpec, ...], values: dict[str, Any]) -> dict:
+    """Check ``values`` against ``specs``: every spec present, right type, in range, no extras."""
+    unknown = sorted(set(values) - {s.name for s in specs})
+    if unknown:
+        raise ParameterError(f"{node}: unknown parameter(s) {unknown}")
+    out: dict[str, Any] = {}
+    for spec in specs:
+        if spec.name not in values:
+            raise ParameterError(f"{node}: parameter '{spec.name}' is missing "
+                                 f"({spec.description})")
+        out[spec.name] = _check_type(node, spec, values[spec.name])
+    return out
+
+
+def load_node_params(node: str, specs: tuple[ParamSpec, ...],
+                     path: str | Path = DEFAULT_PARAMS_FILE,
+                     overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Read ``node``'s ``ros__parameters`` from a params YAML file and validate them."""
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    section = data.get(node, {})
+    if not isinstance(section, dict) or "ros__parameters" not in section:
+        raise ParameterError(f"{path}: no '{node}: ros__parameters:' section")
+    values = dict(section["ros__parameters"] or {})
+    values.update(overrides or {})
+    return validate_params(node, specs, values)

@@ -1,0 +1,49 @@
+"""What the robot's sensors deliver each tick: encoders, the pelvis IMU and two foot F/T sensors.
+
+This is the only input of the state estimator. The MuJoCo bridge fills it from simulated
+sensors; on a real robot it would come from ``/joint_states``, the IMU and the two
+``WrenchStamped`` topics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cp_walking.validation import NonFiniteInputError
+
+
+@dataclass
+class SensorFrame:
+    """One tick of sensor data.
+
+    t [s] sim time; q, dq (12,) joint positions [rad] and velocities [rad/s] in the order of
+    ``robot_model.JOINT_NAMES``; imu_quat (4,) pelvis IMU orientation (w, x, y, z) in the world;
+    imu_gyro (3,) [rad/s]; imu_acc (3,) [m/s^2]; {left,right}_force (3,) [N] and
+    {left,right}_torque (3,) [N m]: the wrench the sole exerts on the leg at the sensor origin,
+    in the sensor frame.
+    """
+
+    t: float
+    q: np.ndarray
+    dq: np.ndarray
+    imu_quat: np.ndarray
+    imu_gyro: np.ndarray
+    imu_acc: np.ndarray
+    left_force: np.ndarray
+    left_torque: np.ndarray
+    right_force: np.ndarray
+    right_torque: np.ndarray
+
+    FIELDS = ("q", "dq", "imu_quat", "imu_gyro", "imu_acc", "left_force", "left_torque",
+              "right_force", "right_torque")
+
+    def check(self) -> None:
+        """Raise :class:`NonFiniteInputError` naming the first sensor field holding NaN/inf."""
+        for name in self.FIELDS:
+            v = getattr(self, name)
+            if not np.all(np.isfinite(v)):
+                raise NonFiniteInputError(f"sensor field '{name}' is not finite: {v.tolist()}")
+        if not np.isfinite(self.t):
+            raise NonFiniteInputError(f"sensor time is not finite: {self.t}")

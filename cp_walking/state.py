@@ -1,0 +1,157 @@
+"""The data passed between the control stages (and, flattened, between the ROS nodes).
+
+Each record has a fixed field layout (``FIELDS``) so it can travel as one labelled
+``std_msgs/Float64MultiArray`` per tick without loss: float64 in, float64 out, bit-identical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cp_walking.contact import ContactState
+from cp_walking.validation import require_finite
+
+#: ContactState <-> float code in the flattened state vector.
+CONTACT_CODES = {ContactState.NONE: 0, ContactState.LEFT: 1, ContactState.RIGHT: 2,
+                 ContactState.DOUBLE: 3}
+_CONTACT_FROM_CODE = {v: k for k, v in CONTACT_CODES.items()}
+
+
+def _layout(spec: tuple[tuple[str, int], ...]) -> tuple[tuple[str, ...], dict[str, slice]]:
+    labels: list[str] = []
+    slices: dict[str, slice] = {}
+    i = 0
+    for name, n in spec:
+        slices[name] = slice(i, i + n)
+        labels.extend([name] if n == 1 else [f"{name}_{k}" for k in range(n)])
+        i += n
+    return tuple(labels), slices
+
+
+_STATE_SPEC = (
+    ("t", 1), ("com", 3), ("com_vel", 3), ("cp", 2), ("omega", 1), ("zmp", 2),
+    ("zmp_valid", 1), ("force", 3), ("z_ddot", 1), ("moment_terms", 2), ("contact", 1),
+    ("left_foot", 3), ("right_foot", 3), ("anchor_left", 1),
+)
+STATE_FIELDS, _STATE_SLICES = _layout(_STATE_SPEC)
+
+
+@dataclass
+class EstimatedState:
+    """Robot state estimated from joint encoders, the pelvis IMU and the two foot F/T sensors.
+
+    Units: t [s] (sim time); com, com_vel [m, m/s] world; cp [m] (2) with omega(t) = sqrt(g/z)
+    (eq. 2); zmp [m] measured ZMP on the ground (2); force [N] total ground reaction (world);
+    z_ddot [m/s^2] = F_z/m - g; moment_terms [N m] the multi-body terms of (13) per horizontal
+    axis (see :func:`cp_walking.lip.multibody_moment_terms`); contact: feet in contact;
+    left_foot/right_foot: estimated sole poses (x [m], y [m], yaw [rad]); anchor_left: 1.0 when
+    the kinematic chain is anchored at the left foot.
+    """
+
+    t: float
+    com: np.ndarray
+    com_vel: np.ndarray
+    cp: np.ndarray
+    omega: float
+    zmp: np.ndarray
+    zmp_valid: bool
+    force: np.ndarray
+    z_ddot: float
+    moment_terms: np.ndarray
+    contact: ContactState
+    left_foot: np.ndarray
+    right_foot: np.ndarray
+    anchor_left: bool
+
+    def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
+        """Flatten into a float64 vector laid out as :data:`STATE_FIELDS`."""
+        a = np.empty(len(STATE_FIELDS)) if out is None else out
+        s = _STATE_SLICES
+        a[0] = self.t
+        a[s["com"]] = self.com
+        a[s["com_vel"]] = self.com_vel
+        a[s["cp"]] = self.cp
+        a[s["omega"]] = self.omega
+        a[s["zmp"]] = self.zmp
+        a[s["zmp_valid"]] = float(self.zmp_valid)
+        a[s["force"]] = self.force
+        a[s["z_ddot"]] = self.z_ddot
+        a[s["moment_terms"]] = self.moment_terms
+        a[s["contact"]] = CONTACT_CODES[self.contact]
+        a[s["left_foot"]] = self.left_foot
+        a[s["right_foot"]] = self.right_foot
+        a[s["anchor_left"]] = float(self.anchor_left)
+        return a
+
+    @classmethod
+    def from_array(cls, a: np.ndarray) -> EstimatedState:
+        """Inverse of :meth:`to_array`; raises naming the field on a NaN/inf."""
+        a = np.asarray(a, dtype=float)
+        if a.shape != (len(STATE_FIELDS),):
+            raise ValueError(f"state vector has {a.size} values, expected {len(STATE_FIELDS)}")
+        s = _STATE_SLICES
+        for name, sl in s.items():
+            require_finite(f"state.{name}", a[sl])
+        return cls(
+            t=float(a[0]), com=a[s["com"]].copy(), com_vel=a[s["com_vel"]].copy(),
+            cp=a[s["cp"]].copy(), omega=float(a[s["omega"]][0]), zmp=a[s["zmp"]].copy(),
+            zmp_valid=bool(a[s["zmp_valid"]][0] > 0.5), force=a[s["force"]].copy(),
+            z_ddot=float(a[s["z_ddot"]][0]), moment_terms=a[s["moment_terms"]].copy(),
+            contact=_CONTACT_FROM_CODE[int(round(a[s["contact"]][0]))], left_foot=a[s["left_foot"]].copy(),
+            right_foot=a[s["right_foot"]].copy(), anchor_left=bool(a[s["anchor_left"]][0] > 0.5),
+        )
+
+
+_CMD_SPEC = (
+    ("t", 1), ("xi_d", 2), ("xi_target", 2), ("zmp_desired", 2), ("zmp_projected", 2),
+    ("projected", 1), ("segment", 1),
+)
+CP_COMMAND_FIELDS, _CMD_SLICES = _layout(_CMD_SPEC)
+
+
+@dataclass
+class CpCommand:
+    """Output of the CP controller at one tick (section VI, Fig. 6).
+
+    xi_d, xi_target [m]: reference CP (9) and target CP (10); zmp_desired [m]: p_d of the CP law
+    ((5) or (17)-(18)); zmp_projected [m]: p_p, its Euclidean projection onto the support polygon
+    (section IV); projected: whether the projection moved p_d; segment: reference segment index.
+    """
+
+    t: float
+    xi_d: np.ndarray
+    xi_target: np.ndarray
+    zmp_desired: np.ndarray
+    zmp_projected: np.ndarray
+    projected: bool
+    segment: int
+
+    def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
+        """Flatten into a float64 vector laid out as :data:`CP_COMMAND_FIELDS`."""
+        a = np.empty(len(CP_COMMAND_FIELDS)) if out is None else out
+        s = _CMD_SLICES
+        a[0] = self.t
+        a[s["xi_d"]] = self.xi_d
+        a[s["xi_target"]] = self.xi_target
+        a[s["zmp_desired"]] = self.zmp_desired
+        a[s["zmp_projected"]] = self.zmp_projected
+        a[s["projected"]] = float(self.projected)
+        a[s["segment"]] = float(self.segment)
+        return a
+
+    @classmethod
+    def from_array(cls, a: np.ndarray) -> CpCommand:
+        """Inverse of :meth:`to_array`; raises naming the field on a NaN/inf."""
+        a = np.asarray(a, dtype=float)
+        if a.shape != (len(CP_COMMAND_FIELDS),):
+            raise ValueError(f"CP command has {a.size} values, expected {len(CP_COMMAND_FIELDS)}")
+        s = _CMD_SLICES
+        for name, sl in s.items():
+            require_finite(f"cp_command.{name}", a[sl])
+        return cls(
+            t=float(a[0]), xi_d=a[s["xi_d"]].copy(), xi_target=a[s["xi_target"]].copy(),
+            zmp_desired=a[s["zmp_desired"]].copy(), zmp_projected=a[s["zmp_projected"]].copy(),
+            projected=bool(a[s["projected"]][0] > 0.5), segment=int(round(a[s["segment"]][0])),
+        )

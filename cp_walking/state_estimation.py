@@ -1,0 +1,182 @@
+"""State estimation from what a real robot offers (section VI, Fig. 6).
+
+Inputs per tick: joint encoders, the pelvis IMU orientation and the two foot wrenches. Outputs
+the CoM, its velocity, the CP (2), the measured ZMP, the contact state, z-double-dot and the
+multi-body moment terms of (13). MuJoCo's ground truth is never used here.
+
+Kinematic anchoring: the base orientation comes from the IMU; the base position follows from the
+kinematic chain anchored at the stance ("anchor") foot, assumed flat on the ground at its known
+pose. The anchor moves to the other foot when the F/T sensors show single support on it; that
+foot's pose is then taken from the current kinematics (flattened to the ground), so the estimate
+is continuous (leg odometry).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from cp_walking.contact import ContactDetector, ContactState
+from cp_walking.lip import multibody_moment_terms
+from cp_walking.params import ParamSpec
+from cp_walking.robot_model import RobotModel
+from cp_walking.sensors import SensorFrame
+from cp_walking.state import EstimatedState
+from cp_walking.wrench_estimation import (
+    angular_momentum_rate,
+    ground_reaction_wrench,
+    zmp_from_wrenches,
+)
+
+G = 9.81
+MIN_COM_HEIGHT = 0.1  # [m] below this the LIP omega(t) = sqrt(g/z) is meaningless
+
+
+class EstimationError(RuntimeError):
+    """The sensor data cannot describe a standing robot (e.g. CoM below the ground)."""
+
+STATE_ESTIMATOR_PARAMS = (
+    ParamSpec("contact_on_threshold", "float", "F_z above which a foot is in contact [N]",
+              minimum=0.0, maximum=2000.0),
+    ParamSpec("contact_off_threshold", "float", "F_z below which a foot leaves contact [N]",
+              minimum=0.0, maximum=2000.0),
+    ParamSpec("com_velocity_cutoff", "float", "low-pass cutoff of the CoM velocity [Hz]",
+              minimum=0.1, maximum=500.0),
+    ParamSpec("compensate_sole_weight", "bool", "add the sole weight below each F/T sensor"),
+    ParamSpec("dt", "float", "estimator period (sim step) [s]", minimum=1e-5, maximum=0.1),
+)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Validated settings of :class:`StateEstimator` (see :data:`STATE_ESTIMATOR_PARAMS`)."""
+
+    contact_on_threshold: float
+    contact_off_threshold: float
+    com_velocity_cutoff: float
+    compensate_sole_weight: bool
+    dt: float
+
+    @classmethod
+    def from_params(cls, p: dict) -> EstimatorConfig:
+        return cls(**{s.name: p[s.name] for s in STATE_ESTIMATOR_PARAMS})
+
+
+def _yaw(rot: np.ndarray) -> float:
+    return math.atan2(float(rot[1, 0]), float(rot[0, 0]))
+
+
+class StateEstimator:
+    """Leg-odometry + F/T state estimator, one :meth:`update` per tick."""
+
+    def __init__(self, robot: RobotModel, config: EstimatorConfig,
+                 left_foot: tuple[float, float, float],
+                 right_foot: tuple[float, float, float], g: float = G) -> None:
+        self.robot = robot
+        self.config = config
+        self.g = g
+        self.data = robot.model.createData()
+        self.contact = ContactDetector(config.contact_on_threshold, config.contact_off_threshold)
+        self.contact.reset(ContactState.DOUBLE)
+        self.anchor = "left"
+        self.anchor_pose = np.array(left_foot, dtype=float)
+        self._initial_right = np.array(right_foot, dtype=float)
+        self._q = pin.neutral(robot.model)
+        self._com_prev: np.ndarray | None = None
+        self._vel = np.zeros(3)
+        tau = 1.0 / (2.0 * math.pi * config.com_velocity_cutoff)
+        self._alpha = config.dt / (config.dt + tau)
+        # IMU mounting: rotation of the IMU site relative to the base (root joint) frame.
+        frame = robot.model.frames[robot.imu_frame]
+        self._r_imu_in_base = frame.placement.rotation.copy()
+        geom = robot.foot
+        self._sole_mass = geom.sole_mass if config.compensate_sole_weight else 0.0
+        self._sole_com = np.array(geom.sole_com_in_sensor)
+
+    def _kinematics(self, frame: SensorFrame) -> tuple[np.ndarray, dict, dict, np.ndarray]:
+        """Forward kinematics with the base at the origin, oriented by the IMU."""
+        qw, qx, qy, qz = frame.imu_quat
+        r_imu = pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix()
+        r_base = r_imu @ self._r_imu_in_base.T
+        quat = pin.Quaternion(r_base)
+        q = self._q
+        q[0:3] = 0.0
+        q[3:7] = (quat.x, quat.y, quat.z, quat.w)
+        q[7:] = frame.q
+        model, data = self.robot.model, self.data
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        com0 = pin.centerOfMass(model, data, q, False).copy()
+        soles = {s: data.oMf[self.robot.sole_frame[s]] for s in ("left", "right")}
+        sensors = {s: data.oMf[self.robot.sensor_frame[s]] for s in ("left", "right")}
+        # base position so that the anchor sole sits at its known ground pose
+        offset = np.array((self.anchor_pose[0], self.anchor_pose[1], 0.0)) \
+            - soles[self.anchor].translation
+        return com0, soles, sensors, offset
+
+    def update(self, frame: SensorFrame) -> EstimatedState:
+        """Estimate the state at ``frame.t`` from one tick of sensor data."""
+        frame.check()
+        com0, soles, sensors, offset = self._kinematics(frame)
+        com = com0 + offset
+        feet = {}
+        for side in ("left", "right"):
+            if side == self.anchor:  # the anchor foot is where it was put down
+                feet[side] = self.anchor_pose.copy()
+                continue
+            p = soles[side].translation + offset
+            feet[side] = np.array((p[0], p[1], _yaw(soles[side].rotation)))
+        # foot wrenches -> world, about the world origin
+        wrench = {}
+        origin = np.zeros(3)
+        for side, f, t in (("left", frame.left_force, frame.left_torque),
+                           ("right", frame.right_force, frame.right_torque)):
+            pose = sensors[side]
+            wrench[side] = ground_reaction_wrench(
+                f, t, pose.translation + offset, pose.rotation, origin,
+                self._sole_mass, self._sole_com, self.g)
+        (fl, tl), (fr, tr) = wrench["left"], wrench["right"]
+        contact = self.contact.update(float(fl[2]), float(fr[2]))
+        zmp = zmp_from_wrenches(fl, tl, fr, tr, origin)
+        # CoM velocity: finite difference + first-order low-pass
+        if self._com_prev is not None:
+            raw = (com - self._com_prev) / self.config.dt
+            self._vel += self._alpha * (raw - self._vel)
+        self._com_prev = com
+        z = float(com[2])
+        if z < MIN_COM_HEIGHT:
+            raise EstimationError(f"estimated CoM height {z:.3f} m < {MIN_COM_HEIGHT} m: "
+                                  "the robot has fallen or the kinematics is inconsistent")
+        omega_t = math.sqrt(self.g / z)
+        cp = com[:2] + self._vel[:2] / omega_t
+        force = zmp.force
+        if zmp.valid:
+            z_ddot = float(force[2]) / self.robot.mass - self.g
+            moments = multibody_moment_terms(angular_momentum_rate(force, com, zmp.zmp))
+        else:
+            z_ddot, moments = -self.g, np.zeros(2)
+        state = EstimatedState(
+            t=frame.t, com=com, com_vel=self._vel.copy(), cp=cp, omega=omega_t,
+            zmp=zmp.zmp, zmp_valid=zmp.valid, force=force, z_ddot=z_ddot,
+            moment_terms=np.asarray(moments, dtype=float), contact=contact,
+            left_foot=feet["left"], right_foot=feet["right"],
+            anchor_left=self.anchor == "left")
+        self._maybe_switch_anchor(contact, feet, soles, offset)
+        return state
+
+    def _maybe_switch_anchor(self, contact: ContactState, feet: dict, soles: dict,
+                             offset: np.ndarray) -> None:
+        """Move the anchor to the other foot once it alone carries the robot."""
+        other = "right" if self.anchor == "left" else "left"
+        alone = ContactState.RIGHT if other == "right" else ContactState.LEFT
+        if contact is not alone:
+            return
+        # The new anchor keeps its estimated x, y, yaw and is put flat on the ground: the
+        # whole estimate shifts by its estimated height, so shift the velocity history too.
+        dz = float(soles[other].translation[2] + offset[2])
+        if self._com_prev is not None:
+            self._com_prev[2] -= dz
+        self.anchor, self.anchor_pose = other, feet[other].copy()

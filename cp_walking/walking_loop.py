@@ -1,0 +1,139 @@
+"""The in-process 1 kHz closed loop: physics, estimator, CP controller, ZMP control, IK.
+
+Each tick runs exactly the stages the ROS nodes run (``StateEstimator`` ->
+``CpControllerStage`` -> ``WholeBodyStage``), in the same order, on the same sensor data, so the
+node graph in lockstep reproduces this loop. It is deterministic: the same plan and parameters
+give a bit-identical trajectory. MuJoCo's ground truth is read only for the log (evaluation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cp_walking.cp_controller import CP_CONTROLLER_PARAMS, CpControllerConfig, CpControllerStage
+from cp_walking.footsteps import FootstepPlan
+from cp_walking.kinematics import WholeBodyIK, standing_configuration
+from cp_walking.metrics import WalkLog, walk_metrics
+from cp_walking.params import DEFAULT_PARAMS_FILE, load_node_params
+from cp_walking.robot_model import RobotModel, pin_q
+from cp_walking.state_estimation import STATE_ESTIMATOR_PARAMS, EstimatorConfig, StateEstimator
+from cp_walking.support_polygon import point_in_polygon, support_polygon
+from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS, WholeBodyConfig, WholeBodyStage
+
+SIM_BRIDGE_PARAMS_FALL = "fall_height"
+
+
+@dataclass
+class Stages:
+    """The three control stages of one walk, built from one params file."""
+
+    robot: RobotModel
+    estimator: StateEstimator
+    cp: CpControllerStage
+    whole_body: WholeBodyStage
+    q_full_init: np.ndarray
+
+
+def initial_configuration(robot: RobotModel, plan: FootstepPlan,
+                          com_height: float) -> np.ndarray:
+    """Full pinocchio q of the robot standing on the plan's initial feet, CoM above their middle."""
+    guess_joints = standing_configuration(robot, com_height,
+                                          feet_y=abs(plan.initial_left.y - plan.initial_right.y) / 2)
+    lf, rf = plan.initial_left, plan.initial_right
+    mid = np.array(((lf.x + rf.x) / 2, (lf.y + rf.y) / 2, com_height))
+    q0 = pin_q(np.array((mid[0], mid[1], com_height)), np.array((1.0, 0.0, 0.0, 0.0)),
+               guess_joints)
+    ik = WholeBodyIK(robot, max_iterations=100)
+    res = ik.solve(mid, np.array((lf.x, lf.y, 0.0)), lf.yaw, np.array((rf.x, rf.y, 0.0)), rf.yaw,
+                   (lf.yaw + rf.yaw) / 2, q0)
+    if not res.reachable:
+        raise ValueError(f"initial stance not reachable: {res.reason}")
+    return res.q
+
+
+def build_stages(plan: FootstepPlan, params_file: str | Path = DEFAULT_PARAMS_FILE,
+                 controller: str | None = None, robot: RobotModel | None = None) -> Stages:
+    """Build estimator, CP controller and whole-body stage from the nodes' parameter sections."""
+    robot = robot or RobotModel.load()
+    override = {"controller": controller} if controller else None
+    est_p = load_node_params("state_estimator", STATE_ESTIMATOR_PARAMS, params_file)
+    cp_p = load_node_params("cp_controller", CP_CONTROLLER_PARAMS, params_file, override)
+    wb_p = load_node_params("zmp_admittance_controller", WHOLE_BODY_PARAMS, params_file,
+                            override)
+    q_init = initial_configuration(robot, plan, wb_p["com_height"])
+    lf, rf = plan.initial_left, plan.initial_right
+    estimator = StateEstimator(robot, EstimatorConfig.from_params(est_p),
+                               (lf.x, lf.y, lf.yaw), (rf.x, rf.y, rf.yaw))
+    cp = CpControllerStage(plan, CpControllerConfig.from_params(cp_p), robot.mass,
+                           robot.foot.length, robot.foot.width)
+    wb = WholeBodyStage(robot, plan, WholeBodyConfig.from_params(wb_p), q_init)
+    return Stages(robot, estimator, cp, wb, q_init)
+
+
+@dataclass
+class WalkResult:
+    """Log and metrics of one in-process walk."""
+
+    log: WalkLog
+    metrics: dict
+    late_liftoffs: int
+
+
+def run_walk(plan: FootstepPlan, controller: str = "extended",
+             params_file: str | Path = DEFAULT_PARAMS_FILE, extra_time: float = 0.5,
+             fall_height: float = 0.45, sim_model: str | Path | None = None) -> WalkResult:
+    """Walk ``plan`` in MuJoCo at 1 kHz with the chosen CP law; returns the log and metrics."""
+    from sim_bridge.physics import BipedSim  # the simulator is only needed here
+    from sim_bridge.sensor_frame import read_sensor_frame
+
+    stages = build_stages(plan, params_file, controller)
+    sim = BipedSim(sim_model) if sim_model else BipedSim()
+    q0 = stages.q_full_init
+    sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
+    dt = sim.timestep
+    start = stages.cp.config.walk_start_time
+    end = start + stages.whole_body.schedule.end_time
+    n_ticks = int(round((end + extra_time) / dt))
+    log = WalkLog(n_ticks)
+    sole = (stages.robot.foot.length, stages.robot.foot.width)
+    fallen = False
+    q_cmd = q0[7:].copy()
+    q_prev = q_cmd
+    import os
+    LEAD = float(os.environ.get("LEAD", "0"))
+    for _ in range(n_ticks):
+        frame = read_sensor_frame(sim)
+        state = stages.estimator.update(frame)
+        cmd = stages.cp.update(state)
+        wb = stages.whole_body.update(state, cmd)
+        q_cmd = wb.joints
+        # evaluation only: ground truth and support-polygon checks
+        com_true = sim.true_com()
+        v_true = sim.true_com_velocity()
+        cp_true = com_true[:2] + v_true[:2] / np.sqrt(9.81 / com_true[2])
+        polygon = support_polygon(state.contact, state.left_foot, state.right_foot, *sole)
+        in_sp = bool(len(polygon)) and state.zmp_valid and point_in_polygon(state.zmp, polygon,
+                                                                            tol=1e-3)
+        des_in = bool(len(polygon)) and point_in_polygon(cmd.zmp_desired, polygon, tol=1e-9)
+        fallen = fallen or sim.base_pose()[0][2] < fall_height or sim.non_foot_floor_contact()
+        tp = state.t - start
+        log.append(
+            t=state.t, com=state.com, com_true=com_true, cp=state.cp, cp_true=cp_true,
+            xi_d=cmd.xi_d, xi_target=cmd.xi_target, zmp=state.zmp, zmp_valid=state.zmp_valid,
+            zmp_desired=cmd.zmp_desired, zmp_projected=cmd.zmp_projected,
+            projected=cmd.projected, contact=float(state.contact.value != "none"),
+            zmp_in_support=in_sp, zmp_desired_in_support=des_in, com_cmd=wb.com_target[:2],
+            ik_ok=wb.ik_ok, fallen=fallen, in_window=0.0 <= tp <= end - start,
+            steps_completed=stages.whole_body.schedule.steps_completed(tp),
+            sp_lo=polygon.min(axis=0) if len(polygon) else np.nan,
+            sp_hi=polygon.max(axis=0) if len(polygon) else np.nan,
+        )
+        if fallen:
+            break  # the walk is over; the metrics report the fall
+        sim.step(q_cmd + LEAD * (q_cmd - q_prev) / dt)
+        q_prev = q_cmd
+    metrics = walk_metrics(log, controller, len(plan.steps))
+    return WalkResult(log, metrics, stages.whole_body.late_liftoffs)

@@ -1,0 +1,170 @@
+"""ZMP admittance controller stage (section V) with gait timing and whole-body kinematics.
+
+Per tick: the position-based ZMP controller (21)-(22) turns the projected ZMP p_p into a
+desired CoM position; the gait schedule gives the swing-foot pose; whole-body IK (pinocchio)
+turns CoM + feet + pelvis targets into the 12 joint position commands.
+
+Stance switching is timed by the plan and confirmed by contact: a step's swing foot lifts only
+once the F/T sensors confirm that the foot which just landed carries load; until then it waits
+on the ground (counted in :attr:`WholeBodyStage.late_liftoffs`).
+
+All targets live in the estimator's world frame (leg odometry anchored at the stance foot).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cp_walking.cp_controller import EXTENDED, LIP
+from cp_walking.footsteps import FootstepPlan
+from cp_walking.gait import STEP, GaitSchedule
+from cp_walking.kinematics import WholeBodyIK
+from cp_walking.params import ParamSpec
+from cp_walking.robot_model import RobotModel
+from cp_walking.state import CpCommand, EstimatedState
+from cp_walking.swing import swing_foot_pose
+from cp_walking.zmp_admittance import ZmpAdmittance
+
+import os
+IK_TOL = float(os.environ.get("IKTOL", "1e-4"))
+
+WHOLE_BODY_PARAMS = (
+    ParamSpec("controller", "str", "model of the ZMP controller's feedforward: 'lip' "
+              "(F_z = m g, no moment term) or 'extended' (measured F_z and moment terms)",
+              choices=(LIP, EXTENDED)),
+    ParamSpec("k_f", "float", "force gain k_f of (21)-(22) [1/kg]; keep k_f * mass < 1",
+              minimum=0.0, maximum=1.0),
+    ParamSpec("feedforward_gain", "float", "gain of the model feedforward F_x,d/m "
+              "(0 = the paper's pure (22))", minimum=0.0, maximum=2.0),
+    ParamSpec("accel_limit", "float", "bound on the commanded CoM acceleration [m/s^2]",
+              minimum=0.1, maximum=100.0),
+    ParamSpec("com_height", "float", "commanded CoM height above the ground [m]",
+              minimum=0.3, maximum=2.0),
+    ParamSpec("swing_height", "float", "swing foot lift height [m]", minimum=0.0, maximum=0.3),
+    ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
+              minimum=0.0, maximum=60.0),
+    ParamSpec("dt", "float", "control period [s]", minimum=1e-5, maximum=0.1),
+    ParamSpec("ik_max_iterations", "int", "IK iterations per tick", minimum=1, maximum=100),
+)
+
+
+@dataclass(frozen=True)
+class WholeBodyConfig:
+    """Validated settings of :class:`WholeBodyStage` (see :data:`WHOLE_BODY_PARAMS`)."""
+
+    controller: str
+    k_f: float
+    feedforward_gain: float
+    accel_limit: float
+    com_height: float
+    swing_height: float
+    walk_start_time: float
+    dt: float
+    ik_max_iterations: int
+
+    @classmethod
+    def from_params(cls, p: dict) -> WholeBodyConfig:
+        return cls(**{s.name: p[s.name] for s in WHOLE_BODY_PARAMS})
+
+
+@dataclass
+class WholeBodyCommand:
+    """Joint position commands (12,) [rad] and the targets that produced them."""
+
+    joints: np.ndarray
+    com_target: np.ndarray
+    com_velocity: np.ndarray
+    left_target: np.ndarray
+    right_target: np.ndarray
+    ik_ok: bool
+    ik_reason: str
+
+
+def _angle_mean(a: float, b: float) -> float:
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
+
+
+class WholeBodyStage:
+    """ZMP admittance (21)-(22) + swing trajectory + whole-body IK, one :meth:`update` per tick."""
+
+    def __init__(self, robot: RobotModel, plan: FootstepPlan, config: WholeBodyConfig,
+                 q_full_init: np.ndarray, g: float = 9.81) -> None:
+        self.config = config
+        self.g = g
+        self.mass = robot.mass
+        self.schedule = GaitSchedule(plan)
+        self.ik = WholeBodyIK(robot, max_iterations=config.ik_max_iterations, tol_pos=IK_TOL,
+                              tol_rot=IK_TOL)
+        self.admittance = ZmpAdmittance(config.k_f, config.dt, config.feedforward_gain,
+                                        mass=robot.mass, accel_limit=config.accel_limit)
+        self._q = np.array(q_full_init, dtype=float)
+        self._targets = {
+            "left": np.array((plan.initial_left.x, plan.initial_left.y, plan.initial_left.yaw)),
+            "right": np.array((plan.initial_right.x, plan.initial_right.y,
+                               plan.initial_right.yaw)),
+        }
+        self._started = False
+        self._lift: dict[int, tuple[float, np.ndarray]] = {}
+        self.late_liftoffs = 0
+
+    def _feet_targets(self, state: EstimatedState, tp: float) -> tuple[np.ndarray, np.ndarray]:
+        """Sole targets (x, y, z, yaw) of both feet at plan time ``tp``."""
+        anchor = "left" if state.anchor_left else "right"
+        self._targets[anchor] = (state.left_foot if state.anchor_left
+                                 else state.right_foot).copy()
+        poses = {s: np.array((*self._targets[s][:2], 0.0, self._targets[s][2]))
+                 for s in ("left", "right")}
+        phase = self.schedule.phase_at(tp)
+        if phase.kind == STEP and phase.step is not None:
+            step = phase.step
+            side = step.swing_side
+            if step.index not in self._lift:
+                if self._confirmed(state, side):
+                    self._lift[step.index] = (tp, self._targets[side].copy())
+                else:
+                    self.late_liftoffs += 1
+                    return poses["left"], poses["right"]
+            t_lift, start = self._lift[step.index]
+            t_end = step.t_start + step.duration
+            s = min(max((tp - t_lift) / max(t_end - t_lift, 1e-9), 0.0), 1.0)
+            end = np.array((step.swing_to.x, step.swing_to.y, step.swing_to.yaw))
+            pos, yaw = swing_foot_pose(start, end, s, self.config.swing_height)
+            poses[side] = np.array((pos[0], pos[1], pos[2], yaw))
+            if s >= 1.0:
+                self._targets[side] = end
+        return poses["left"], poses["right"]
+
+    @staticmethod
+    def _confirmed(state: EstimatedState, swing_side: str) -> bool:
+        """The stance foot of the new step (the other side) carries load."""
+        stance_in = state.contact.right if swing_side == "left" else state.contact.left
+        return bool(stance_in)
+
+    def update(self, state: EstimatedState, cmd: CpCommand) -> WholeBodyCommand:
+        """One tick: (21)-(22) -> CoM target; gait -> feet targets; IK -> joint commands."""
+        c = self.config
+        if not self._started:
+            self.admittance.reset(state.com[:2], (0.0, 0.0))
+            self._started = True
+        if c.controller == LIP:
+            fz = self.mass * self.g
+            z = c.com_height
+            moment = None
+        else:
+            fz = float(state.force[2])
+            z = float(state.com[2])
+            moment = state.moment_terms
+        x_d, v_d, _ = self.admittance.update(
+            state.zmp, cmd.zmp_projected, state.com[:2], z, fz, moment,
+            in_contact=state.zmp_valid)
+        tp = state.t - c.walk_start_time
+        left, right = self._feet_targets(state, tp)
+        com_target = np.array((x_d[0], x_d[1], c.com_height))
+        res = self.ik.solve(com_target, left[:3], float(left[3]), right[:3], float(right[3]),
+                            _angle_mean(float(left[3]), float(right[3])), self._q)
+        self._q = res.q
+        return WholeBodyCommand(res.joints, com_target, v_d, left, right, res.reachable,
+                                res.reason)

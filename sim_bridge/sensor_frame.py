@@ -1,0 +1,15 @@
+"""Read one :class:`~cp_walking.sensors.SensorFrame` from the simulated robot's sensors."""
+
+from __future__ import annotations
+
+from cp_walking.sensors import SensorFrame
+from sim_bridge.physics import BipedSim
+
+
+def read_sensor_frame(sim: BipedSim) -> SensorFrame:
+    """Encoders, IMU and both foot F/T sensors at the current sim time (no ground truth)."""
+    quat, gyro, acc = sim.imu()
+    lf, lt = sim.foot_wrench("left")
+    rf, rt = sim.foot_wrench("right")
+    return SensorFrame(sim.time, sim.joint_positions(), sim.joint_velocities(), quat, gyro, acc,
+                       lf, lt, rf, rt)
