@@ -1,0 +1,193 @@
+"""Support polygon and Euclidean ZMP projection (paper sec. IV, Fig. 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cp_walking.contact import ContactState
+from cp_walking.support_polygon import (
+    convex_hull,
+    point_in_polygon,
+    project_onto_polygon,
+    sole_corners,
+    support_polygon,
+)
+from cp_walking.validation import NonFiniteInputError
+
+LENGTH, WIDTH = 0.22, 0.12
+
+
+def cross2(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+def assert_strictly_convex_ccw(hull: np.ndarray) -> None:
+    m = len(hull)
+    for i in range(m):
+        a, b, c = hull[i], hull[(i + 1) % m], hull[(i + 2) % m]
+        assert cross2(b - a, c - b) > 0.0, f"vertex {(i + 1) % m} is not a strict CCW corner"
+
+
+def dense_boundary(poly: np.ndarray, per_edge: int = 2000) -> np.ndarray:
+    t = np.linspace(0.0, 1.0, per_edge)[:, None]
+    return np.vstack(
+        [a + t * (b - a) for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True)]
+    )
+
+
+def boundary_distance(q: np.ndarray, poly: np.ndarray) -> float:
+    """Exact distance from q to the polygon's boundary (independent vectorised formula)."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    e = b - a
+    t = np.clip(np.einsum("ij,ij->i", q - a, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+    return float(np.min(np.linalg.norm(a + t[:, None] * e - q, axis=1)))
+
+
+def random_polygons(n: int, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    polys = [
+        convex_hull(rng.normal(size=(rng.integers(3, 30), 2)) * rng.uniform(0.05, 0.3))
+        for _ in range(n)
+    ]
+    for _ in range(n):  # two rotated feet in double support
+        lp = (rng.uniform(-0.1, 0.1), rng.uniform(0.05, 0.15), rng.uniform(-0.6, 0.6))
+        rp = (rng.uniform(-0.3, 0.3), rng.uniform(-0.15, -0.05), rng.uniform(-0.6, 0.6))
+        polys.append(support_polygon(ContactState.DOUBLE, lp, rp, LENGTH, WIDTH))
+    return polys
+
+
+def test_sole_corners_rotated():
+    c = sole_corners(1.0, 2.0, np.pi / 2, 0.2, 0.1)
+    # heading along +y: front corners at y = 2.1, width along x
+    np.testing.assert_allclose(c, [[1.05, 2.1], [0.95, 2.1], [0.95, 1.9], [1.05, 1.9]], atol=1e-12)
+    assert_strictly_convex_ccw(c)
+
+
+def test_convex_hull_random_points_is_hull():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        pts = rng.normal(size=(rng.integers(3, 40), 2))
+        hull = convex_hull(pts)
+        assert_strictly_convex_ccw(hull)
+        # every hull vertex is an input point, every input point is inside the hull
+        assert all(np.min(np.linalg.norm(pts - v, axis=1)) == 0.0 for v in hull)
+        assert all(point_in_polygon(p, hull, tol=1e-12) for p in pts)
+
+
+def test_convex_hull_duplicates_and_collinear():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    extra = np.array([[0.5, 0], [1, 0.5], [0.5, 1], [0, 0.5], [0.5, 0.5], [0, 0], [1, 1]])
+    hull = convex_hull(np.vstack([square, extra, square]))
+    assert len(hull) == 4
+    assert {tuple(v) for v in hull} == {tuple(v) for v in square}
+    assert_strictly_convex_ccw(hull)
+    np.testing.assert_array_equal(convex_hull([[2.0, 3.0]] * 5), [[2.0, 3.0]])
+    np.testing.assert_array_equal(convex_hull([[0, 0], [2, 2], [1, 1], [2, 2]]), [[0, 0], [2, 2]])
+    assert convex_hull(np.empty((0, 2))).shape == (0, 2)
+
+
+def test_support_polygon_states():
+    lp, rp = (0.1, 0.1, 0.3), (-0.05, -0.1, -0.4)
+    assert support_polygon(ContactState.NONE, lp, rp, LENGTH, WIDTH).shape == (0, 2)
+    left = support_polygon(ContactState.LEFT, lp, rp, LENGTH, WIDTH)
+    np.testing.assert_allclose(left, sole_corners(*lp, LENGTH, WIDTH))
+    right = support_polygon(ContactState.RIGHT, lp, rp, LENGTH, WIDTH)
+    np.testing.assert_allclose(right, sole_corners(*rp, LENGTH, WIDTH))
+    both = support_polygon(ContactState.DOUBLE, lp, rp, LENGTH, WIDTH)
+    assert_strictly_convex_ccw(both)
+    for corner in np.vstack([left, right]):
+        assert point_in_polygon(corner, both)
+    # the gap between the feet belongs to the double-support polygon but to neither foot
+    mid = 0.5 * (np.array(lp[:2]) + np.array(rp[:2]))
+    assert point_in_polygon(mid, both)
+    assert not point_in_polygon(mid, left) and not point_in_polygon(mid, right)
+
+
+def test_projection_inside_points_unchanged():
+    rng = np.random.default_rng(11)
+    for poly in random_polygons(20, seed=5):
+        for _ in range(20):
+            w = rng.dirichlet(np.ones(len(poly)))
+            p = w @ poly
+            res = project_onto_polygon(p, poly)
+            assert not res.projected and res.distance == 0.0
+            np.testing.assert_array_equal(res.point, p)
+
+
+def test_projection_outside_points_nearest_on_boundary():
+    rng = np.random.default_rng(7)
+    for poly in random_polygons(10, seed=9):
+        boundary = dense_boundary(poly)
+        spacing = max(np.linalg.norm(np.roll(poly, -1, axis=0) - poly, axis=1)) / 1999
+        centre = poly.mean(axis=0)
+        scale = np.ptp(poly, axis=0).max()
+        n_out = 0
+        for _ in range(30):
+            p = centre + rng.normal(size=2) * scale
+            if point_in_polygon(p, poly):
+                continue
+            n_out += 1
+            res = project_onto_polygon(p, poly)
+            assert res.projected
+            assert boundary_distance(res.point, poly) < 1e-12  # on the boundary
+            assert point_in_polygon(res.point, poly)
+            assert res.distance == pytest.approx(np.linalg.norm(res.point - p), abs=1e-12)
+            d_samples = np.linalg.norm(boundary - p, axis=1).min()
+            assert d_samples >= res.distance - 1e-12  # no boundary sample is closer
+            assert d_samples <= res.distance + spacing  # and the result is not too far
+        assert n_out >= 5
+
+
+def test_projection_point_on_edge_and_vertex():
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    for p in ([0.5, 0.0], [1.0, 0.3], [1.0, 1.0], [0.0, 0.0]):
+        res = project_onto_polygon(p, square)
+        assert not res.projected
+        np.testing.assert_array_equal(res.point, p)
+    res = project_onto_polygon([0.5, -1e-6], square)
+    assert res.projected and res.distance == pytest.approx(1e-6)
+    np.testing.assert_allclose(res.point, [0.5, 0.0], atol=1e-15)
+    res = project_onto_polygon([2.0, 3.0], square)  # nearest is the corner
+    np.testing.assert_allclose(res.point, [1.0, 1.0])
+    assert res.distance == pytest.approx(np.sqrt(5.0))
+
+
+def test_projection_clockwise_polygon_same_result():
+    square_cw = np.array([[0, 0], [0, 1], [1, 1], [1, 0]], float)
+    assert not project_onto_polygon([0.3, 0.4], square_cw).projected
+    np.testing.assert_allclose(project_onto_polygon([1.5, 0.4], square_cw).point, [1.0, 0.4])
+
+
+def test_projection_degenerate_point_and_segment():
+    pt = np.array([[0.2, -0.1]])
+    res = project_onto_polygon([1.0, 1.0], pt)
+    assert res.projected
+    np.testing.assert_array_equal(res.point, [0.2, -0.1])
+    assert not project_onto_polygon([0.2, -0.1], pt).projected
+    seg = np.array([[0.0, 0.0], [2.0, 0.0]])
+    res = project_onto_polygon([1.5, 0.7], seg)
+    assert res.projected and res.distance == pytest.approx(0.7)
+    np.testing.assert_allclose(res.point, [1.5, 0.0])
+    np.testing.assert_allclose(project_onto_polygon([-1.0, -1.0], seg).point, [0.0, 0.0])
+    assert not project_onto_polygon([0.5, 0.0], seg).projected
+    # collinear "polygon" (not reduced to its hull) behaves like the segment
+    collinear = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]])
+    res = project_onto_polygon([2.0, 0.0], collinear)
+    np.testing.assert_allclose(res.point, [1.0, 1.0])
+    assert point_in_polygon([1.5, 1.5], collinear)
+    assert not point_in_polygon([1.5, 1.4], collinear)
+
+
+def test_empty_polygon_and_non_finite():
+    with pytest.raises(ValueError, match="empty"):
+        project_onto_polygon([0.0, 0.0], np.empty((0, 2)))
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+    with pytest.raises(NonFiniteInputError, match="point"):
+        project_onto_polygon([np.nan, 0.0], square)
+    with pytest.raises(NonFiniteInputError, match="polygon"):
+        project_onto_polygon([0.0, 0.0], square + np.inf)
+    with pytest.raises(NonFiniteInputError, match="left_pose"):
+        support_polygon(ContactState.LEFT, (0.0, np.nan, 0.0), (0, 0, 0), LENGTH, WIDTH)
+    with pytest.raises(NonFiniteInputError, match="points"):
+        convex_hull([[0.0, 0.0], [np.inf, 1.0]])
