@@ -1,0 +1,142 @@
+"""Start, monitor and stop a group of named node processes (no rclpy: plain subprocesses).
+
+Each child runs in its own session/process group, so a shutdown signals the child and anything
+it spawned; ``shutdown`` escalates SIGINT -> SIGTERM -> SIGKILL and leaves no orphans.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType, TracebackType
+
+
+def ros_env(domain_id: int, base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Environment for children: ``ROS_DOMAIN_ID`` (0..101) and localhost-only discovery."""
+    if not 0 <= domain_id <= 101:
+        raise ValueError(f"ROS_DOMAIN_ID must be in 0..101, got {domain_id}")
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def node_command(exe: str | Sequence[str], params_file: str | Path | None = None,
+                 overrides: Mapping[str, str] | None = None) -> list[str]:
+    """``[exe..., --ros-args, --params-file f, -p name:=value ...]`` (a later -p wins)."""
+    cmd = [exe] if isinstance(exe, str) else list(exe)
+    ros = []
+    if params_file is not None:
+        ros += ["--params-file", str(params_file)]
+    for name, value in (overrides or {}).items():
+        ros += ["-p", f"{name}:={value}"]
+    return cmd + (["--ros-args", *ros] if ros else [])
+
+
+@dataclass(frozen=True)
+class Exited:
+    """A child that terminated: its name and exit code (negative = killed by that signal)."""
+
+    name: str
+    returncode: int
+
+
+@dataclass
+class ProcessGroup:
+    """Named child processes sharing one environment; a context manager that shuts them down.
+
+    While the group is open (``__enter__`` .. ``__exit__``) the launcher's own SIGINT/SIGTERM
+    set :attr:`stop_requested` instead of killing the launcher abruptly.
+    """
+
+    env: Mapping[str, str] | None = None
+    cwd: str | Path | None = None
+    procs: dict[str, subprocess.Popen[bytes]] = field(default_factory=dict)
+    stop_requested: bool = False
+    _old_handlers: dict[int, object] = field(default_factory=dict)
+
+    def start(self, name: str, cmd: Sequence[str], *, stdout: object = None,
+              stderr: object = None) -> subprocess.Popen[bytes]:
+        """Start ``cmd`` as child ``name`` in a new session (own process group)."""
+        if name in self.procs:
+            raise ValueError(f"process {name!r} already started")
+        proc = subprocess.Popen(list(cmd), env=None if self.env is None else dict(self.env),
+                                cwd=self.cwd, start_new_session=True, stdout=stdout,
+                                stderr=stderr)
+        self.procs[name] = proc
+        return proc
+
+    def poll(self) -> list[Exited]:
+        """Children that have exited so far, in start order."""
+        return [Exited(n, p.returncode) for n, p in self.procs.items() if p.poll() is not None]
+
+    def running(self) -> list[str]:
+        """Names of the children still running."""
+        return [n for n, p in self.procs.items() if p.poll() is None]
+
+    def wait_any(self, timeout: float | None = None, interval: float = 0.05) -> list[Exited]:
+        """Block until a child exits, a stop is requested or ``timeout`` s pass; ``poll()``."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while not self.stop_requested and not self.poll():
+            if end is not None and time.monotonic() >= end:
+                break
+            time.sleep(interval)
+        return self.poll()
+
+    def _signal_all(self, sig: int) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+
+    def _wait_all(self, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while any(p.poll() is None for p in self.procs.values()):
+            if time.monotonic() >= end:
+                return False
+            time.sleep(0.02)
+        return True
+
+    def shutdown(self, timeout: float = 5.0) -> list[Exited]:
+        """SIGINT, wait ``timeout``; SIGTERM, wait ``timeout``; SIGKILL. Returns all exits."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._signal_all(sig)
+            if self._wait_all(timeout):
+                break
+        else:
+            self._signal_all(signal.SIGKILL)
+            self._wait_all(timeout)
+        # Reap grandchildren left in the children's groups (a child may die before them).
+        for proc in self.procs.values():
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        return self.poll()
+
+    def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        self.stop_requested = True
+
+    def __enter__(self) -> ProcessGroup:
+        if threading.current_thread() is not threading.main_thread():
+            return self  # signal handlers can only be set from the main thread
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        try:
+            self.shutdown()
+        finally:
+            for sig, handler in self._old_handlers.items():
+                signal.signal(sig, handler)  # type: ignore[arg-type]
+            self._old_handlers.clear()

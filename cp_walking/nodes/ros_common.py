@@ -1,0 +1,418 @@
+"""Shared rclpy plumbing of the cp_walking nodes: QoS, parameters, main(), lean loop, stamps.
+
+Design (measured with ``test/perf/bench_lockstep.py``, see the module's report): in lockstep the
+nodes block on their input subscriptions with one reused rcl wait set (:class:`LeanLoop`)
+instead of the default executor, which rebuilds its wait set, entity lists and coroutines on
+every ``spin_once`` and cost about 2x the loop rate here. Sim time is carried in message stamps
+as exact integer nanoseconds (tick ``k`` at 1 ms is ``k * 1_000_000`` ns).
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from numpy.typing import NDArray
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterException,
+)
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+# --------------------------------------------------------------------------------------------
+# QoS. Everything in the loop is RELIABLE: a reliable publisher also matches best-effort
+# subscribers (rclpy's /clock TimeSource, rviz), and in lockstep a dropped message costs a
+# timeout. Depth 10 absorbs a late reader for 10 ticks without loss.
+
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# --------------------------------------------------------------------------------------------
+# Parameters
+
+
+class ParameterError(ValueError):
+    """A node parameter is missing, of the wrong type or out of range (message names both)."""
+
+
+_TYPES: dict[object, tuple[Parameter.Type, str]] = {
+    float: (Parameter.Type.DOUBLE, "a double (e.g. 1000.0, not 1000)"),
+    int: (Parameter.Type.INTEGER, "an integer"),
+    bool: (Parameter.Type.BOOL, "a bool"),
+    str: (Parameter.Type.STRING, "a string"),
+    list[float]: (Parameter.Type.DOUBLE_ARRAY, "a list of doubles (e.g. [1.0, 2.0])"),
+    list[str]: (Parameter.Type.STRING_ARRAY, "a list of strings"),
+}
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One declared parameter: ``type`` is float, int, bool, str, list[float] or list[str].
+
+    ``default`` None means required. ``min``/``max`` (inclusive) apply to float/int values and
+    to each element of a list[float].
+    """
+
+    name: str
+    type: object
+    description: str
+    default: Any = None
+    min: float | None = None
+    max: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.type not in _TYPES:
+            raise TypeError(f"parameter {self.name!r}: unsupported type {self.type!r}")
+
+
+def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.type][0].value,
+                            description=spec.description)
+    lo = -math.inf if spec.min is None else spec.min
+    hi = math.inf if spec.max is None else spec.max
+    if spec.type is float and (spec.min is not None or spec.max is not None):
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=0.0)]
+    if spec.type is int and (spec.min is not None or spec.max is not None):
+        d.integer_range = [IntegerRange(
+            from_value=int(spec.min) if spec.min is not None else -(2**63),
+            to_value=int(spec.max) if spec.max is not None else 2**63 - 1, step=0)]
+    return d
+
+
+def _check_range(node_name: str, spec: ParamSpec, value: Any) -> None:
+    if spec.type not in (float, int, list[float]):
+        return
+    values = list(value) if spec.type == list[float] else [value]
+    for v in values:
+        if not math.isfinite(float(v)):
+            raise ParameterError(f"node '{node_name}': parameter '{spec.name}' is not finite: "
+                                 f"{value!r}")
+        if (spec.min is not None and v < spec.min) or (spec.max is not None and v > spec.max):
+            raise ParameterError(
+                f"node '{node_name}': parameter '{spec.name}' = {value!r} is out of range "
+                f"[{spec.min}, {spec.max}]")
+
+
+def declare_parameters(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]:
+    """Declare ``specs`` on ``node`` and return ``{name: value}`` (lists as Python lists).
+
+    Raises :class:`ParameterError` naming the node and parameter on a missing value, a wrong
+    type (a YAML ``1000`` for a double included) or an out-of-range value.
+    """
+    name = node.get_name()
+    out: dict[str, Any] = {}
+    for spec in specs:
+        ptype, what = _TYPES[spec.type]
+        default = ptype if spec.default is None else spec.default
+        try:
+            param = node.declare_parameter(spec.name, default, _descriptor(spec))
+        except InvalidParameterTypeException as exc:
+            raise ParameterError(f"node '{name}': parameter '{spec.name}' must be {what}: "
+                                 f"{exc}") from None
+        except InvalidParameterValueException as exc:
+            raise ParameterError(f"node '{name}': parameter '{spec.name}' is out of range "
+                                 f"[{spec.min}, {spec.max}]: {exc}") from None
+        except ParameterException as exc:
+            raise ParameterError(f"node '{name}': parameter '{spec.name}': {exc}") from None
+        value = param.value
+        if param.type_ == Parameter.Type.NOT_SET or value is None:
+            raise ParameterError(f"node '{name}': required parameter '{spec.name}' is not set "
+                                 f"({spec.description})")
+        if param.type_ != ptype:
+            raise ParameterError(f"node '{name}': parameter '{spec.name}' must be {what}, got "
+                                 f"{value!r}")
+        if spec.type in (list[float], list[str]):
+            value = list(value)
+        _check_range(name, spec, value)
+        out[spec.name] = value
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Node base with a stop flag, the lean loop and the main() runner
+
+
+class LoopNode(Node):
+    """A Node with a thread/signal-safe stop request that its loop polls (and is woken by).
+
+    Override :meth:`run` to use a custom loop, e.g. ``LeanLoop(self).run()``; the default runs
+    a SingleThreadedExecutor with a bounded ``spin_once`` timeout until a stop is requested.
+    """
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._stop = threading.Event()
+        self.stop_guard = self.create_guard_condition(lambda: None)
+
+    @property
+    def stop_requested(self) -> bool:
+        """True once :meth:`request_stop` was called (SIGINT/SIGTERM via :func:`run_node`)."""
+        return self._stop.is_set()
+
+    def request_stop(self) -> None:
+        """Ask the loop to return; wakes a blocked wait."""
+        self._stop.set()
+        self.stop_guard.trigger()
+
+    def run(self) -> None:
+        """Default loop: executor ``spin_once`` (timeout 0.1 s) until a stop is requested."""
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
+        try:
+            while not self.stop_requested and self.context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            executor.remove_node(self)
+            executor.shutdown(timeout_sec=0.0)
+
+
+class LeanLoop:
+    """Block on a node's subscriptions with one reused rcl wait set; take and dispatch.
+
+    Faster than the default executor (no per-wake rebuild of the wait set, no coroutines).
+    Serves the node's subscriptions (including rclpy's /clock TimeSource when use_sim_time is
+    set) and services (parameter services) present at the first wait (see :meth:`rebuild`);
+    timers are NOT served. ``on_timeout()`` is called after ``timeout_sec`` without any message
+    (the timeout also bounds the reaction time to SIGINT/SIGTERM handlers). Uses rclpy's
+    implementation WaitSet, as ``rclpy.wait_for_message`` does (rclpy 7 has no public one).
+    """
+
+    def __init__(self, node: LoopNode, *, timeout_sec: float = 0.1,
+                 on_timeout: Callable[[], None] | None = None) -> None:
+        self.node = node
+        self.timeout_ns = int(round(timeout_sec * 1e9))
+        self.on_timeout = on_timeout
+        self._built = False
+
+    def rebuild(self) -> None:
+        """Re-read the node's subscriptions/services (call after creating new ones)."""
+        node = self.node
+        self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback)
+                      for s in node.subscriptions]
+        self._srvs = [(s, s.handle.pointer) for s in node.services]
+        self._gc = node.stop_guard.handle
+        self._ws = _rclpy.WaitSet(len(self._subs), 1, 0, 0, len(self._srvs), 0,
+                                  node.context.handle)
+        self._built = True
+
+    def spin_once(self, timeout_ns: int | None = None) -> int:
+        """Wait once (default timeout), dispatch every ready message; return how many."""
+        if not self._built:
+            self.rebuild()
+        ws = self._ws
+        ws.clear_entities()
+        for handle, _, _, _, _ in self._subs:
+            ws.add_subscription(handle)
+        for srv, _ in self._srvs:
+            ws.add_service(srv.handle)
+        ws.add_guard_condition(self._gc)
+        ws.wait(self.timeout_ns if timeout_ns is None else timeout_ns)
+        ready = ws.get_ready_entities("subscription")
+        n = 0
+        for handle, pointer, msg_type, raw, callback in self._subs:
+            if pointer in ready:
+                info = handle.take_message(msg_type, raw)
+                if info is not None:
+                    callback(info[0])
+                    n += 1
+        if self._srvs:
+            ready_srv = ws.get_ready_entities("service")
+            for srv, pointer in self._srvs:
+                if pointer in ready_srv:
+                    request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                    if header is not None:
+                        srv.send_response(srv.callback(request, srv.srv_type.Response()),
+                                          header)
+        return n
+
+    def run(self) -> None:
+        """Loop until the node's stop is requested or the context shuts down."""
+        node = self.node
+        while not node.stop_requested and node.context.ok():
+            if self.spin_once() == 0 and self.on_timeout is not None \
+                    and not node.stop_requested:
+                self.on_timeout()
+
+
+def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
+    """Jazzy main(): init, build the node, run its loop, shut down cleanly on SIGINT/SIGTERM.
+
+    A :class:`ParameterError` is printed to stderr and exits with code 2. The node is always
+    destroyed and rclpy shut down. The node's loop is ``node.run()`` if it has one, else a
+    SingleThreadedExecutor spin until a stop is requested.
+    """
+    stop = threading.Event()
+    holder: list[Node] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        stop.set()
+        if holder and hasattr(holder[0], "request_stop"):
+            holder[0].request_stop()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    code = 0
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        node = node_factory()
+        holder.append(node)
+        if stop.is_set() and hasattr(node, "request_stop"):
+            node.request_stop()
+        if hasattr(node, "run"):
+            node.run()
+        else:
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            while not stop.is_set() and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+            executor.shutdown(timeout_sec=0.0)
+    except ParameterError as exc:
+        print(f"[ERROR] {exc}", file=sys.stderr, flush=True)
+        code = 2
+    except KeyboardInterrupt:
+        pass
+    finally:
+        for node in holder:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for s, h in old.items():
+            signal.signal(s, h)
+    if code:
+        raise SystemExit(code)
+
+
+# --------------------------------------------------------------------------------------------
+# Sim time stamps: exact integer nanoseconds
+
+NS_PER_S = 1_000_000_000
+TICK_NS = 1_000_000  # 1 ms physics / control tick
+
+
+def ns_to_time(ns: int) -> Time:
+    """builtin_interfaces/Time of ``ns`` (int nanoseconds >= 0), exact."""
+    ns = int(ns)
+    if ns < 0:
+        raise ValueError(f"stamp must be >= 0 ns, got {ns}")
+    return Time(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
+
+
+def time_to_ns(stamp: Time) -> int:
+    """Int nanoseconds of a builtin_interfaces/Time, exact."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def tick_to_time(k: int, tick_ns: int = TICK_NS) -> Time:
+    """Stamp of tick ``k`` (sim time ``k * tick_ns`` ns)."""
+    return ns_to_time(int(k) * tick_ns)
+
+
+def time_to_tick(stamp: Time, tick_ns: int = TICK_NS) -> int:
+    """Tick index of ``stamp``; raises ValueError if it is not a whole number of ticks."""
+    k, rem = divmod(time_to_ns(stamp), tick_ns)
+    if rem:
+        raise ValueError(f"stamp {stamp.sec}s {stamp.nanosec}ns is not a multiple of "
+                         f"{tick_ns} ns")
+    return k
+
+
+def seconds_to_ns(t: float) -> int:
+    """Nearest int nanoseconds of ``t`` s (exact for whole ms below ~100 days)."""
+    return int(round(float(t) * 1e9))
+
+
+# --------------------------------------------------------------------------------------------
+# Labelled Float64MultiArray: layout.dim[0].label = comma-separated field names
+
+
+class LabelError(ValueError):
+    """A labelled array does not have the expected fields, or a value is not finite."""
+
+
+@dataclass(frozen=True)
+class LabelledLayout:
+    """Field names of a labelled ``std_msgs/Float64MultiArray`` (fixed order)."""
+
+    names: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        bad = [n for n in self.names if not n or "," in n or n != n.strip()]
+        if bad or len(set(self.names)) != len(self.names):
+            raise ValueError(f"invalid or duplicate field names: {self.names!r}")
+
+    @property
+    def label(self) -> str:
+        """The comma-separated label carried in ``layout.dim[0].label``."""
+        return ",".join(self.names)
+
+    def pack(self, values: Sequence[float] | NDArray[np.float64],
+             msg: Float64MultiArray | None = None) -> Float64MultiArray:
+        """Fill (or create) a message with ``values`` in field order; all must be finite."""
+        arr = np.asarray(values, dtype=float)
+        if arr.shape != (len(self.names),):
+            raise LabelError(f"expected {len(self.names)} values, got shape {arr.shape}")
+        self._check_finite(arr, "pack")
+        if msg is None:
+            msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=self.label, size=len(self.names),
+                                              stride=len(self.names))]
+        msg.data = arr
+        return msg
+
+    def pack_dict(self, values: dict[str, float]) -> Float64MultiArray:
+        """Pack ``{field: value}`` (exactly the layout's fields)."""
+        if set(values) != set(self.names):
+            raise LabelError(f"fields {sorted(set(values) ^ set(self.names))} do not match")
+        return self.pack([values[n] for n in self.names])
+
+    def unpack(self, msg: Float64MultiArray, source: str = "message") -> NDArray[np.float64]:
+        """Values of ``msg`` in field order; raises LabelError on label mismatch or NaN/inf."""
+        dims = msg.layout.dim
+        label = dims[0].label if dims else ""
+        if label != self.label:
+            got = label.split(",") if label else []
+            diff = [f"{i}: {g!r} != {w!r}" for i, (g, w) in enumerate(zip(got, self.names,
+                                                                           strict=False))
+                    if g != w]
+            raise LabelError(f"{source}: labels do not match (got {len(got)} fields, want "
+                             f"{len(self.names)}; first differences {diff[:3]})")
+        arr = np.asarray(msg.data, dtype=float)
+        if arr.shape != (len(self.names),):
+            raise LabelError(f"{source}: {arr.size} values for {len(self.names)} fields")
+        self._check_finite(arr, source)
+        return arr
+
+    def unpack_dict(self, msg: Float64MultiArray, source: str = "message") -> dict[str, float]:
+        """``{field: value}`` of ``msg`` (same checks as :meth:`unpack`)."""
+        return dict(zip(self.names, self.unpack(msg, source).tolist(), strict=True))
+
+    def _check_finite(self, arr: NDArray[np.float64], source: str) -> None:
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            fields = ", ".join(f"{self.names[i]}={float(arr[i])!r}" for i in bad[:5])
+            raise LabelError(f"{source}: non-finite field(s) {fields}")

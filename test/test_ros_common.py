@@ -1,0 +1,143 @@
+"""ros_common: parameter validation on real rclpy nodes (one subprocess and DDS domain per
+case), the lean loop, labelled arrays and exact stamps."""
+
+import itertools
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+
+from cp_walking.nodes.ros_common import (
+    LabelError,
+    LabelledLayout,
+    ns_to_time,
+    seconds_to_ns,
+    tick_to_time,
+    time_to_ns,
+    time_to_tick,
+)
+
+_DOMAINS = itertools.count()
+
+PARAM_NODE = """
+import sys
+from cp_walking.nodes.ros_common import LoopNode, ParamSpec, declare_parameters, run_node
+SPECS = [ParamSpec("rate", float, "loop rate [Hz]", min=1.0, max=2000.0),
+         ParamSpec("steps", int, "number of steps", default=4, min=0, max=100),
+         ParamSpec("gains", list[float], "gains [1/s]", default=[1.0, 2.0], min=0.0),
+         ParamSpec("side", str, "first swing side", default="left")]
+def make():
+    node = LoopNode("param_probe")
+    print("VALUES", declare_parameters(node, SPECS), flush=True)
+    node.request_stop()
+    return node
+run_node(make, sys.argv[1:])
+"""
+
+LOOP_NODE = """
+from std_msgs.msg import Float64MultiArray
+from cp_walking.nodes.ros_common import COMMAND_QOS, LeanLoop, LoopNode, run_node
+class Echo(LoopNode):
+    def __init__(self):
+        super().__init__("lean_probe")
+        self.got = []
+        self.timeouts = 0
+        self.pub = self.create_publisher(Float64MultiArray, "/probe", COMMAND_QOS)
+        self.create_subscription(Float64MultiArray, "/probe", self.on_msg, COMMAND_QOS)
+    def on_msg(self, msg):
+        self.got.append(msg.data[0])
+        if len(self.got) == 5:
+            print("GOT", self.got, "TIMEOUTS>0", self.timeouts > 0, flush=True)
+            self.request_stop()
+        else:
+            self.pub.publish(Float64MultiArray(data=[len(self.got) + 0.0]))
+    def kick(self):
+        self.timeouts += 1
+        self.pub.publish(Float64MultiArray(data=[0.0]))
+    def run(self):
+        LeanLoop(self, timeout_sec=0.05, on_timeout=self.kick).run()
+run_node(Echo)
+"""
+
+
+def run_probe(code: str, *ros_args: str) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, ROS_DOMAIN_ID=str((os.getpid() * 7 + next(_DOMAINS)) % 100 + 1),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    args = ["--ros-args", *ros_args] if ros_args else []
+    return subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
+                          text=True, timeout=30)
+
+
+def test_valid_parameters_are_returned_typed():
+    out = run_probe(PARAM_NODE, "-p", "rate:=1000.0", "-p", "gains:=[0.5, 3.0]")
+    assert out.returncode == 0, out.stderr
+    assert "'rate': 1000.0, 'steps': 4, 'gains': [0.5, 3.0], 'side': 'left'" in out.stdout
+
+
+@pytest.mark.parametrize(
+    ("ros_args", "param", "phrase"),
+    [
+        ((), "rate", "not set"),
+        (("-p", "rate:=1000"), "rate", "must be a double"),
+        (("-p", "rate:=5000.0"), "rate", "out of range"),
+        (("-p", "rate:=10.0", "-p", "steps:=101"), "steps", "out of range"),
+        (("-p", "rate:=10.0", "-p", "gains:=[1, 2]"), "gains", "must be a list of doubles"),
+        (("-p", "rate:=10.0", "-p", "gains:=[1.0, -2.0]"), "gains", "out of range"),
+        (("-p", "rate:=10.0", "-p", "side:=3"), "side", "must be a string"),
+    ],
+)
+def test_bad_parameter_exits_2_naming_node_and_parameter(ros_args, param, phrase):
+    out = run_probe(PARAM_NODE, *ros_args)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert "node 'param_probe'" in out.stderr and f"parameter '{param}'" in out.stderr
+    assert phrase in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_lean_loop_dispatches_messages_and_timeouts_and_stops():
+    out = run_probe(LOOP_NODE)
+    assert out.returncode == 0, out.stderr
+    assert "GOT [0.0, 1.0, 2.0, 3.0, 4.0] TIMEOUTS>0 True" in out.stdout
+
+
+LAYOUT = LabelledLayout(("stamp_ns", "com_x", "com_y"))
+
+
+def test_labelled_round_trip():
+    msg = LAYOUT.pack([1e9, 0.25, -0.5])
+    assert msg.layout.dim[0].label == "stamp_ns,com_x,com_y"
+    np.testing.assert_array_equal(LAYOUT.unpack(msg), [1e9, 0.25, -0.5])
+    assert LAYOUT.unpack_dict(LAYOUT.pack_dict({"com_y": 2.0, "com_x": 1.0, "stamp_ns": 0.0})) \
+        == {"stamp_ns": 0.0, "com_x": 1.0, "com_y": 2.0}
+
+
+def test_label_mismatch_names_the_field():
+    msg = LabelledLayout(("stamp_ns", "com_x", "cop_y")).pack([0.0, 0.0, 0.0])
+    with pytest.raises(LabelError, match=r"/cp_walking/state.*'cop_y' != 'com_y'"):
+        LAYOUT.unpack(msg, "/cp_walking/state")
+
+
+def test_nan_value_names_the_field():
+    msg = LAYOUT.pack([0.0, 0.0, 0.0])
+    msg.data[2] = math.nan
+    with pytest.raises(LabelError, match="com_y=nan"):
+        LAYOUT.unpack(msg, "/cp_walking/state")
+    with pytest.raises(LabelError, match="com_x=inf"):
+        LAYOUT.pack([0.0, math.inf, 0.0])
+
+
+def test_stamps_are_exact_integer_nanoseconds():
+    for k in (0, 1, 999, 1000, 1001, 123_456_789):
+        t = tick_to_time(k)
+        assert time_to_ns(t) == k * 1_000_000
+        assert time_to_tick(t) == k
+    assert (tick_to_time(1001).sec, tick_to_time(1001).nanosec) == (1, 1_000_000)
+    assert time_to_ns(ns_to_time(3_000_000_001)) == 3_000_000_001
+    # float seconds would drift: 0.001 * 1e9 * k accumulates error; ns stay exact
+    assert seconds_to_ns(0.001 * 7) == 7_000_000
+    with pytest.raises(ValueError, match="not a multiple"):
+        time_to_tick(Time(sec=0, nanosec=1_500_000))
