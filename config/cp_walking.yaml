@@ -30,10 +30,13 @@ zmp_admittance_controller:
     feedforward_gain: 1.0
     accel_limit: 15.0             # [m/s^2]
     com_height: 0.85              # [m]
+    double_support_time: 0.1      # [s] around each step switch (0 = pure single support)
+    touchdown_depth: 0.003        # [m] swing ends this far below ground; stops at touch-down
     swing_height: 0.05            # [m]
     walk_start_time: 0.5          # [s]
     dt: 0.001                     # [s]
     ik_max_iterations: 4
+    ik_tolerance: 0.000001        # [m, rad]
 
 sim_bridge:
   ros__parameters:

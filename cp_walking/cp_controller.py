@@ -12,7 +12,9 @@ import numpy as np
 
 from cp_walking.cp_laws import extended_cp_law, lip_cp_law
 from cp_walking.cp_reference import CpReference, build_reference
+from cp_walking.contact import ContactState
 from cp_walking.footsteps import FootstepPlan
+from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.lip import capture_point, omega as lip_omega
 from cp_walking.params import ParamSpec
 from cp_walking.state import CpCommand, EstimatedState
@@ -68,6 +70,23 @@ class CpControllerStage:
         self.omega0 = lip_omega(config.com_height, g)
         self.reference: CpReference = build_reference(plan, self.omega0,
                                                       preview=config.preview_steps)
+        self.schedule = GaitSchedule(plan)
+
+    def planned_support(self, contact: ContactState, tp: float) -> ContactState:
+        """Feet that are in contact *and* planned to support at plan time ``tp`` [s].
+
+        During step i the swing foot of step i is left out even while it still touches the
+        ground (just after the switch, before lift-off) or already touches it again (just
+        before the next switch). The projection then puts the ZMP on the stance foot, which
+        unloads the swing foot before it lifts and lands it softly, as the paper's
+        single-support plan intends. Outside the steps all feet in contact support.
+        """
+        phase = self.schedule.phase_at(tp)
+        if phase.kind != STEP or phase.step is None:
+            return contact
+        if phase.step.swing_side == "left":
+            return ContactState.RIGHT if contact.right else ContactState.NONE
+        return ContactState.LEFT if contact.left else ContactState.NONE
 
     def plan_time(self, t: float) -> float:
         """Plan time [s] of sim time ``t`` [s]; negative before the walk starts."""
@@ -89,8 +108,9 @@ class CpControllerStage:
             p_d = extended_cp_law(
                 state.cp, xi_target, com_xy, float(state.com[2]), float(state.com_vel[2]),
                 state.z_ddot, state.moment_terms, self.mass, c.t_ech, self.g)
-        polygon = support_polygon(state.contact, state.left_foot,
-                                  state.right_foot, *self.sole)
+        polygon = support_polygon(self.planned_support(state.contact, tp),
+                                  state.foot_xy_yaw("left"),
+                                  state.foot_xy_yaw("right"), *self.sole)
         if len(polygon) == 0:  # no foot in contact: nothing to project onto
             p_p, projected = np.asarray(p_d, dtype=float), False
         else:

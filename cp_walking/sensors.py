@@ -13,6 +13,17 @@ import numpy as np
 
 from cp_walking.validation import NonFiniteInputError
 
+TICK_NS = 1_000_000  # one control tick (1 ms) in nanoseconds
+
+
+def stamp_to_seconds(stamp_ns: int) -> float:
+    """Sim time [s] of an integer nanosecond stamp.
+
+    The in-process loop and the ROS nodes both derive time this way from the tick's integer
+    stamp (tick * TICK_NS), so they compute bit-identical times.
+    """
+    return stamp_ns * 1e-9
+
 
 @dataclass
 class SensorFrame:

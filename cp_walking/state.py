@@ -33,7 +33,7 @@ def _layout(spec: tuple[tuple[str, int], ...]) -> tuple[tuple[str, ...], dict[st
 _STATE_SPEC = (
     ("t", 1), ("com", 3), ("com_vel", 3), ("cp", 2), ("omega", 1), ("zmp", 2),
     ("zmp_valid", 1), ("force", 3), ("z_ddot", 1), ("moment_terms", 2), ("contact", 1),
-    ("left_foot", 3), ("right_foot", 3), ("anchor_left", 1),
+    ("left_foot", 4), ("right_foot", 4), ("anchor_left", 1),
 )
 STATE_FIELDS, _STATE_SLICES = _layout(_STATE_SPEC)
 
@@ -46,7 +46,7 @@ class EstimatedState:
     (eq. 2); zmp [m] measured ZMP on the ground (2); force [N] total ground reaction (world);
     z_ddot [m/s^2] = F_z/m - g; moment_terms [N m] the multi-body terms of (13) per horizontal
     axis (see :func:`cp_walking.lip.multibody_moment_terms`); contact: feet in contact;
-    left_foot/right_foot: estimated sole poses (x [m], y [m], yaw [rad]); anchor_left: 1.0 when
+    left_foot/right_foot: estimated sole poses (x [m], y [m], z [m], yaw [rad]); anchor_left: 1.0 when
     the kinematic chain is anchored at the left foot.
     """
 
@@ -64,6 +64,11 @@ class EstimatedState:
     left_foot: np.ndarray
     right_foot: np.ndarray
     anchor_left: bool
+
+    def foot_xy_yaw(self, side: str) -> np.ndarray:
+        """(x, y, yaw) of one sole, as the support polygon needs it."""
+        pose = self.left_foot if side == "left" else self.right_foot
+        return pose[[0, 1, 3]]
 
     def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
         """Flatten into a float64 vector laid out as :data:`STATE_FIELDS`."""

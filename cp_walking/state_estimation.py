@@ -82,8 +82,8 @@ class StateEstimator:
         self.contact = ContactDetector(config.contact_on_threshold, config.contact_off_threshold)
         self.contact.reset(ContactState.DOUBLE)
         self.anchor = "left"
-        self.anchor_pose = np.array(left_foot, dtype=float)
-        self._initial_right = np.array(right_foot, dtype=float)
+        # anchor sole pose (x, y, z = 0, yaw): the kinematic chain starts here
+        self.anchor_pose = np.array((left_foot[0], left_foot[1], 0.0, left_foot[2]))
         self._q = pin.neutral(robot.model)
         self._com_prev: np.ndarray | None = None
         self._vel = np.zeros(3)
@@ -113,8 +113,7 @@ class StateEstimator:
         soles = {s: data.oMf[self.robot.sole_frame[s]] for s in ("left", "right")}
         sensors = {s: data.oMf[self.robot.sensor_frame[s]] for s in ("left", "right")}
         # base position so that the anchor sole sits at its known ground pose
-        offset = np.array((self.anchor_pose[0], self.anchor_pose[1], 0.0)) \
-            - soles[self.anchor].translation
+        offset = self.anchor_pose[:3] - soles[self.anchor].translation
         return com0, soles, sensors, offset
 
     def update(self, frame: SensorFrame) -> EstimatedState:
@@ -128,7 +127,7 @@ class StateEstimator:
                 feet[side] = self.anchor_pose.copy()
                 continue
             p = soles[side].translation + offset
-            feet[side] = np.array((p[0], p[1], _yaw(soles[side].rotation)))
+            feet[side] = np.array((p[0], p[1], p[2], _yaw(soles[side].rotation)))
         # foot wrenches -> world, about the world origin
         wrench = {}
         origin = np.zeros(3)
@@ -176,7 +175,9 @@ class StateEstimator:
             return
         # The new anchor keeps its estimated x, y, yaw and is put flat on the ground: the
         # whole estimate shifts by its estimated height, so shift the velocity history too.
-        dz = float(soles[other].translation[2] + offset[2])
+        dz = float(feet[other][2])
         if self._com_prev is not None:
             self._com_prev[2] -= dz
-        self.anchor, self.anchor_pose = other, feet[other].copy()
+        self.anchor = other
+        self.anchor_pose = feet[other].copy()
+        self.anchor_pose[2] = 0.0

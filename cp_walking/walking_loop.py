@@ -19,6 +19,7 @@ from cp_walking.kinematics import WholeBodyIK, standing_configuration
 from cp_walking.metrics import WalkLog, walk_metrics
 from cp_walking.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.robot_model import RobotModel, pin_q
+from cp_walking.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.state_estimation import STATE_ESTIMATOR_PARAMS, EstimatorConfig, StateEstimator
 from cp_walking.support_polygon import point_in_polygon, support_polygon
 from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS, WholeBodyConfig, WholeBodyStage
@@ -104,8 +105,8 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
     q_prev = q_cmd
     import os
     LEAD = float(os.environ.get("LEAD", "0"))
-    for _ in range(n_ticks):
-        frame = read_sensor_frame(sim)
+    for tick in range(n_ticks):
+        frame = read_sensor_frame(sim, stamp_to_seconds(tick * TICK_NS))
         state = stages.estimator.update(frame)
         cmd = stages.cp.update(state)
         wb = stages.whole_body.update(state, cmd)
@@ -114,7 +115,8 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
         com_true = sim.true_com()
         v_true = sim.true_com_velocity()
         cp_true = com_true[:2] + v_true[:2] / np.sqrt(9.81 / com_true[2])
-        polygon = support_polygon(state.contact, state.left_foot, state.right_foot, *sole)
+        polygon = support_polygon(state.contact, state.foot_xy_yaw("left"),
+                                  state.foot_xy_yaw("right"), *sole)
         in_sp = bool(len(polygon)) and state.zmp_valid and point_in_polygon(state.zmp, polygon,
                                                                             tol=1e-3)
         des_in = bool(len(polygon)) and point_in_polygon(cmd.zmp_desired, polygon, tol=1e-9)

@@ -28,9 +28,6 @@ from cp_walking.state import CpCommand, EstimatedState
 from cp_walking.swing import swing_foot_pose
 from cp_walking.zmp_admittance import ZmpAdmittance
 
-import os
-IK_TOL = float(os.environ.get("IKTOL", "1e-4"))
-
 WHOLE_BODY_PARAMS = (
     ParamSpec("controller", "str", "model of the ZMP controller's feedforward: 'lip' "
               "(F_z = m g, no moment term) or 'extended' (measured F_z and moment terms)",
@@ -43,11 +40,18 @@ WHOLE_BODY_PARAMS = (
               minimum=0.1, maximum=100.0),
     ParamSpec("com_height", "float", "commanded CoM height above the ground [m]",
               minimum=0.3, maximum=2.0),
+    ParamSpec("double_support_time", "float", "double support around each step switch [s]: the "
+              "swing foot lifts half of it after the step starts and lands half of it before "
+              "the step ends (0 = the paper's pure single support)", minimum=0.0, maximum=0.5),
+    ParamSpec("touchdown_depth", "float", "the swing trajectory ends this far below the "
+              "ground; the foot stops at the sensed touch-down [m]", minimum=0.0, maximum=0.05),
     ParamSpec("swing_height", "float", "swing foot lift height [m]", minimum=0.0, maximum=0.3),
     ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
               minimum=0.0, maximum=60.0),
     ParamSpec("dt", "float", "control period [s]", minimum=1e-5, maximum=0.1),
     ParamSpec("ik_max_iterations", "int", "IK iterations per tick", minimum=1, maximum=100),
+    ParamSpec("ik_tolerance", "float", "IK convergence tolerance [m, rad]", minimum=1e-10,
+              maximum=1e-3),
 )
 
 
@@ -60,10 +64,13 @@ class WholeBodyConfig:
     feedforward_gain: float
     accel_limit: float
     com_height: float
+    double_support_time: float
+    touchdown_depth: float
     swing_height: float
     walk_start_time: float
     dt: float
     ik_max_iterations: int
+    ik_tolerance: float
 
     @classmethod
     def from_params(cls, p: dict) -> WholeBodyConfig:
@@ -96,52 +103,73 @@ class WholeBodyStage:
         self.g = g
         self.mass = robot.mass
         self.schedule = GaitSchedule(plan)
-        self.ik = WholeBodyIK(robot, max_iterations=config.ik_max_iterations, tol_pos=IK_TOL,
-                              tol_rot=IK_TOL)
+        # A loose IK tolerance makes the commands jitter by the tolerance from tick to tick,
+        # which the stiff servos turn into vibration (measured: 1e-4 rad gave 13 mm of lateral
+        # ZMP noise standing still, 1e-6 rad none).
+        self.ik = WholeBodyIK(robot, max_iterations=config.ik_max_iterations,
+                              tol_pos=config.ik_tolerance, tol_rot=config.ik_tolerance)
         self.admittance = ZmpAdmittance(config.k_f, config.dt, config.feedforward_gain,
                                         mass=robot.mass, accel_limit=config.accel_limit)
         self._q = np.array(q_full_init, dtype=float)
-        self._targets = {
-            "left": np.array((plan.initial_left.x, plan.initial_left.y, plan.initial_left.yaw)),
-            "right": np.array((plan.initial_right.x, plan.initial_right.y,
-                               plan.initial_right.yaw)),
-        }
+        self._grounded: dict[str, np.ndarray] | None = None
         self._started = False
         self._lift: dict[int, tuple[float, np.ndarray]] = {}
+        self._landed: set[int] = set()
         self.late_liftoffs = 0
 
     def _feet_targets(self, state: EstimatedState, tp: float) -> tuple[np.ndarray, np.ndarray]:
-        """Sole targets (x, y, z, yaw) of both feet at plan time ``tp``."""
+        """Sole targets (x, y, z, yaw) of both feet at plan time ``tp``.
+
+        A foot on the ground is commanded where it *is* (its estimated pose, latched when it
+        touched down; the anchor foot at the estimator's anchor pose): with stiff joints, a
+        target a millimetre off the real foot position would press the legs against each other
+        through the ground. A swing foot moves from its lift-off pose to the planned footprint,
+        ending ``touchdown_depth`` below the ground, and stops as soon as the F/T sensor
+        confirms the touch-down.
+        """
         anchor = "left" if state.anchor_left else "right"
-        self._targets[anchor] = (state.left_foot if state.anchor_left
-                                 else state.right_foot).copy()
-        poses = {s: np.array((*self._targets[s][:2], 0.0, self._targets[s][2]))
-                 for s in ("left", "right")}
+        est = {"left": state.left_foot, "right": state.right_foot}
+        if self._grounded is None:  # first tick: both feet are on the ground
+            self._grounded = {s: est[s].copy() for s in ("left", "right")}
+        self._grounded[anchor] = est[anchor].copy()
+        poses = dict(self._grounded)
         phase = self.schedule.phase_at(tp)
-        if phase.kind == STEP and phase.step is not None:
-            step = phase.step
-            side = step.swing_side
-            if step.index not in self._lift:
-                if self._confirmed(state, side):
-                    self._lift[step.index] = (tp, self._targets[side].copy())
-                else:
-                    self.late_liftoffs += 1
-                    return poses["left"], poses["right"]
-            t_lift, start = self._lift[step.index]
-            t_end = step.t_start + step.duration
-            s = min(max((tp - t_lift) / max(t_end - t_lift, 1e-9), 0.0), 1.0)
-            end = np.array((step.swing_to.x, step.swing_to.y, step.swing_to.yaw))
-            pos, yaw = swing_foot_pose(start, end, s, self.config.swing_height)
-            poses[side] = np.array((pos[0], pos[1], pos[2], yaw))
-            if s >= 1.0:
-                self._targets[side] = end
+        if phase.kind != STEP or phase.step is None:
+            return poses["left"], poses["right"]
+        step = phase.step
+        side = step.swing_side
+        half_ds = 0.5 * self.config.double_support_time
+        if step.index in self._landed:
+            return poses["left"], poses["right"]  # touched down: wait for the switch
+        in_contact = state.contact.left if side == "left" else state.contact.right
+        if step.index not in self._lift:
+            # Lift off once the swing foot is unloaded (the CP controller moves the ZMP onto
+            # the stance foot at the switch) and the stance foot carries the robot, or after
+            # half the double-support time at the latest.
+            unloaded = self._confirmed(state, side) and not in_contact
+            if not unloaded and tp < step.t_start + half_ds:
+                return poses["left"], poses["right"]
+            if not unloaded:
+                self.late_liftoffs += 1
+            self._lift[step.index] = (tp, est[side].copy())
+        t_lift, start = self._lift[step.index]
+        t_land = step.t_start + step.duration - half_ds
+        s = min(max((tp - t_lift) / max(t_land - t_lift, 1e-9), 0.0), 1.0)
+        if s > 0.5 and in_contact:  # touch-down confirmed by the F/T sensor
+            self._landed.add(step.index)
+            self._grounded[side] = est[side].copy()
+            return self._grounded["left"], self._grounded["right"]
+        end = (step.swing_to.x, step.swing_to.y, step.swing_to.yaw)
+        pos, yaw = swing_foot_pose((start[0], start[1], start[3]), end, s,
+                                   self.config.swing_height)
+        z = start[2] * (1.0 - s) - self.config.touchdown_depth * s + pos[2]
+        poses[side] = np.array((pos[0], pos[1], z, yaw))
         return poses["left"], poses["right"]
 
     @staticmethod
     def _confirmed(state: EstimatedState, swing_side: str) -> bool:
         """The stance foot of the new step (the other side) carries load."""
-        stance_in = state.contact.right if swing_side == "left" else state.contact.left
-        return bool(stance_in)
+        return bool(state.contact.right if swing_side == "left" else state.contact.left)
 
     def update(self, state: EstimatedState, cmd: CpCommand) -> WholeBodyCommand:
         """One tick: (21)-(22) -> CoM target; gait -> feet targets; IK -> joint commands."""
@@ -157,8 +185,10 @@ class WholeBodyStage:
             fz = float(state.force[2])
             z = float(state.com[2])
             moment = state.moment_terms
+        import os
+        x_ff = self.admittance.state[0] if os.environ.get("FFCMD") else state.com[:2]
         x_d, v_d, _ = self.admittance.update(
-            state.zmp, cmd.zmp_projected, state.com[:2], z, fz, moment,
+            state.zmp, cmd.zmp_projected, x_ff, z, fz, moment,
             in_contact=state.zmp_valid)
         tp = state.t - c.walk_start_time
         left, right = self._feet_targets(state, tp)

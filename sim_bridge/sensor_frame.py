@@ -6,10 +6,10 @@ from cp_walking.sensors import SensorFrame
 from sim_bridge.physics import BipedSim
 
 
-def read_sensor_frame(sim: BipedSim) -> SensorFrame:
-    """Encoders, IMU and both foot F/T sensors at the current sim time (no ground truth)."""
+def read_sensor_frame(sim: BipedSim, t: float) -> SensorFrame:
+    """Encoders, IMU and both foot F/T sensors now, stamped ``t`` [s] (no ground truth)."""
     quat, gyro, acc = sim.imu()
     lf, lt = sim.foot_wrench("left")
     rf, rt = sim.foot_wrench("right")
-    return SensorFrame(sim.time, sim.joint_positions(), sim.joint_velocities(), quat, gyro, acc,
+    return SensorFrame(t, sim.joint_positions(), sim.joint_velocities(), quat, gyro, acc,
                        lf, lt, rf, rt)
