@@ -87,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--metrics", help="write the metrics JSON here")
     sim.add_argument("--plot", help="write a Fig. 7-style PNG here")
     sim.set_defaults(func=cmd_simulate)
+    from cp_walking.launch_graph import add_parser as add_launch_parser
+
+    add_launch_parser(sub, str(DEFAULT_PLAN), str(DEFAULT_PARAMS_FILE))
     return parser
 
 

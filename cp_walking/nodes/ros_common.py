@@ -49,6 +49,12 @@ STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
+#: The graph's own topics (plan excepted): reliable, transient local, depth 100. A node that
+#: joins late (startup) still gets the tick it missed, so lockstep never loses tick 0; a
+#: reliable volatile subscriber (ros2_control, rviz) matches these writers too.
+GRAPH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -85,10 +91,28 @@ class ParamSpec:
     default: Any = None
     min: float | None = None
     max: float | None = None
+    choices: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.type not in _TYPES:
             raise TypeError(f"parameter {self.name!r}: unsupported type {self.type!r}")
+
+
+_CORE_KINDS: dict[str, object] = {"float": float, "int": int, "bool": bool, "str": str,
+                                  "float_list": list[float], "str_list": list[str]}
+
+
+def as_ros_spec(spec: Any) -> ParamSpec:
+    """A :class:`ParamSpec` from itself or from a core ``cp_walking.params.ParamSpec``.
+
+    The core tables (``STATE_ESTIMATOR_PARAMS``, ...) are the single source of truth: a core
+    spec has no default (the value must come from the params file), its ``kind`` maps to the
+    Python type, ``minimum``/``maximum``/``choices`` carry over.
+    """
+    if isinstance(spec, ParamSpec):
+        return spec
+    return ParamSpec(spec.name, _CORE_KINDS[spec.kind], spec.description, None,
+                     spec.minimum, spec.maximum, tuple(spec.choices))
 
 
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -107,6 +131,9 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 def _check_range(node_name: str, spec: ParamSpec, value: Any) -> None:
+    if spec.choices and value not in spec.choices:
+        raise ParameterError(f"node '{node_name}': parameter '{spec.name}' must be one of "
+                             f"{list(spec.choices)}, got {value!r}")
     if spec.type not in (float, int, list[float]):
         return
     values = list(value) if spec.type == list[float] else [value]
@@ -120,15 +147,17 @@ def _check_range(node_name: str, spec: ParamSpec, value: Any) -> None:
                 f"[{spec.min}, {spec.max}]")
 
 
-def declare_parameters(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]:
+def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
     """Declare ``specs`` on ``node`` and return ``{name: value}`` (lists as Python lists).
 
-    Raises :class:`ParameterError` naming the node and parameter on a missing value, a wrong
-    type (a YAML ``1000`` for a double included) or an out-of-range value.
+    ``specs`` may mix :class:`ParamSpec` and core ``cp_walking.params.ParamSpec`` entries (see
+    :func:`as_ros_spec`). Raises :class:`ParameterError` naming the node and parameter on a
+    missing value, a wrong type (a YAML ``1000`` for a double included), an out-of-range value
+    or a value not among the spec's choices.
     """
     name = node.get_name()
     out: dict[str, Any] = {}
-    for spec in specs:
+    for spec in map(as_ros_spec, specs):
         ptype, what = _TYPES[spec.type]
         default = ptype if spec.default is None else spec.default
         try:

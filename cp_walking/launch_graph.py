@@ -1,0 +1,334 @@
+"""``cp-walking launch``: the walk as five ROS 2 processes (a Python stand-in for ros2 launch).
+
+Starts the five executables with the parameter file in their own ``ROS_DOMAIN_ID`` (localhost
+discovery), observes ``/cp_walking/state``, ``/cp_walking/cp_command``,
+``/cp_walking/com_command`` and ``/sim/ground_truth``, shows progress, tears the group down on
+completion, Ctrl-C or a dead node (named, with its exit code), and writes the metrics of
+``cp-walking simulate`` (same :func:`cp_walking.metrics.walk_metrics`, same log columns).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cp_walking.footsteps import FootstepPlan, load_plan
+from cp_walking.gait import GaitSchedule
+from cp_walking.launcher import Exited, ProcessGroup, node_command, ros_env
+from cp_walking.metrics import WalkLog, walk_metrics
+from cp_walking.params import DEFAULT_PARAMS_FILE
+from cp_walking.robot_model import read_foot_geometry
+from cp_walking.state import CP_COMMAND_FIELDS, STATE_FIELDS
+from cp_walking.support_polygon import point_in_polygon, support_polygon
+
+NODES = ("footstep_planner", "state_estimator", "cp_controller", "zmp_admittance_controller",
+         "sim_bridge")
+MODULES = {"footstep_planner": "cp_walking.nodes.footstep_planner_node",
+           "state_estimator": "cp_walking.nodes.state_estimator_node",
+           "cp_controller": "cp_walking.nodes.cp_controller_node",
+           "zmp_admittance_controller": "cp_walking.nodes.zmp_admittance_node",
+           "sim_bridge": "sim_bridge.node"}
+EXTRA_TIME = 0.5  # [s] after the plan's end, as run_walk
+TICK = 1e-3  # [s]
+
+
+class LaunchError(RuntimeError):
+    """The graph did not start, stalled or lost a node; the message says which."""
+
+
+@dataclass
+class LaunchResult:
+    """Outcome of one graph run: exit code, log, metrics, child exits, bridge statistics."""
+
+    code: int
+    log: WalkLog | None = None
+    metrics: dict = field(default_factory=dict)
+    exits: list[Exited] = field(default_factory=list)
+    message: str = ""
+
+
+def executable(name: str) -> list[str]:
+    """The console script next to this interpreter, else ``python -m module``."""
+    exe = Path(sys.executable).parent / name
+    if exe.exists():
+        return [str(exe)]
+    found = shutil.which(name)
+    return [found] if found else [sys.executable, "-m", MODULES[name]]
+
+
+def _section(params_file: Path, node: str) -> dict:
+    data = yaml.safe_load(params_file.read_text()) or {}
+    return dict((data.get(node) or {}).get("ros__parameters") or {})
+
+
+def walk_ticks(plan: FootstepPlan, walk_start: float, duration: float | None) -> int:
+    """Ticks to run: ``duration`` [s], or the plan plus 0.5 s as ``run_walk`` does."""
+    if duration is not None:
+        return max(1, int(round(duration / TICK)))
+    return int(round((walk_start + GaitSchedule(plan).end_time + EXTRA_TIME) / TICK))
+
+
+def _cpu_ticks(pid: int) -> int:
+    try:
+        f = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return int(f[11]) + int(f[12])
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
+def build_log(plan: FootstepPlan, walk_start: float, rows: dict[str, np.ndarray],
+              n: int) -> WalkLog:
+    """WalkLog of ``n`` ticks from the observed topics, with ``run_walk``'s formulas."""
+    from cp_walking.state import CpCommand, EstimatedState
+
+    foot = read_foot_geometry()
+    sole = (foot.length, foot.width)
+    schedule = GaitSchedule(plan)
+    end = walk_start + schedule.end_time
+    log = WalkLog(n)
+    for k in range(n):
+        state = EstimatedState.from_array(rows["state"][k])
+        cmd = CpCommand.from_array(rows["cp"][k])
+        gt = rows["gt"][k]
+        com_true, v_true = gt[1:4], gt[4:7]
+        cp_true = com_true[:2] + v_true[:2] / np.sqrt(9.81 / com_true[2])
+        polygon = support_polygon(state.contact, state.foot_xy_yaw("left"),
+                                  state.foot_xy_yaw("right"), *sole)
+        in_sp = bool(len(polygon)) and state.zmp_valid and point_in_polygon(
+            state.zmp, polygon, tol=1e-3)
+        des_in = bool(len(polygon)) and point_in_polygon(cmd.zmp_desired, polygon, tol=1e-9)
+        tp = state.t - walk_start
+        com_cmd = rows["com"][k]
+        log.append(
+            t=state.t, com=state.com, com_true=com_true, cp=state.cp, cp_true=cp_true,
+            xi_d=cmd.xi_d, xi_target=cmd.xi_target, zmp=state.zmp, zmp_valid=state.zmp_valid,
+            zmp_desired=cmd.zmp_desired, zmp_projected=cmd.zmp_projected,
+            projected=cmd.projected, contact=float(state.contact.value != "none"),
+            zmp_in_support=in_sp, zmp_desired_in_support=des_in, com_cmd=com_cmd[1:3],
+            ik_ok=com_cmd[4] > 0.5, fallen=gt[14] > 0.5, in_window=0.0 <= tp <= end - walk_start,
+            steps_completed=schedule.steps_completed(tp),
+            sp_lo=polygon.min(axis=0) if len(polygon) else np.nan,
+            sp_hi=polygon.max(axis=0) if len(polygon) else np.nan,
+        )
+    return log
+
+
+class _Observer:
+    """rclpy side of the launcher: collects the four observed topics by tick."""
+
+    def __init__(self, domain_id: int, n: int) -> None:
+        import rclpy
+        from std_msgs.msg import Float64MultiArray
+
+        from cp_walking.nodes.messages import (
+            COM_COMMAND,
+            COM_COMMAND_LAYOUT,
+            CP_COMMAND,
+            CP_COMMAND_LAYOUT,
+            GROUND_TRUTH,
+            GROUND_TRUTH_LAYOUT,
+            STATE,
+            STATE_LAYOUT,
+            tick_of_seconds,
+        )
+        from cp_walking.nodes.ros_common import GRAPH_QOS, LeanLoop, LoopNode
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = LoopNode("cp_walking_launcher", context=self.context)
+        self.n = n
+        self.rows = {"state": np.full((n, len(STATE_FIELDS)), np.nan),
+                     "cp": np.full((n, len(CP_COMMAND_FIELDS)), np.nan),
+                     "com": np.full((n, len(COM_COMMAND_LAYOUT.names)), np.nan),
+                     "gt": np.full((n, len(GROUND_TRUTH_LAYOUT.names)), np.nan)}
+        self.count = dict.fromkeys(self.rows, 0)
+        self.fallen_at: int | None = None
+        self.last_tick = -1
+
+        def sub(key: str, topic: str, layout: object) -> None:
+            def cb(msg: Float64MultiArray) -> None:
+                try:
+                    a = layout.unpack(msg, topic)  # type: ignore[attr-defined]
+                except ValueError as exc:
+                    self.node.get_logger().error(f"{topic}: {exc}")
+                    return
+                k = tick_of_seconds(float(a[0]))
+                if 0 <= k < n and np.isnan(self.rows[key][k, 0]):
+                    self.rows[key][k] = a
+                    self.count[key] += 1
+                    if key == "gt":
+                        self.last_tick = max(self.last_tick, k)
+                        if a[-1] > 0.5 and self.fallen_at is None:
+                            self.fallen_at = k
+            self.node.create_subscription(Float64MultiArray, topic, cb, GRAPH_QOS)
+
+        sub("state", STATE, STATE_LAYOUT)
+        sub("cp", CP_COMMAND, CP_COMMAND_LAYOUT)
+        sub("com", COM_COMMAND, COM_COMMAND_LAYOUT)
+        sub("gt", GROUND_TRUTH, GROUND_TRUTH_LAYOUT)
+        self.lean = LeanLoop(self.node, timeout_sec=0.05)
+
+    def complete_ticks(self) -> int:
+        """Length of the prefix of ticks for which all four rows arrived."""
+        have = np.all([~np.isnan(r[:, 0]) for r in self.rows.values()], axis=0)
+        missing = np.flatnonzero(~have)
+        return int(missing[0]) if missing.size else self.n
+
+    def done(self) -> bool:
+        """All ticks observed, or every tick up to (and including) the fall."""
+        end = self.n if self.fallen_at is None else self.fallen_at + 1
+        return min(self.count.values()) >= end and self.complete_ticks() >= end
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = "lockstep",
+               duration: float | None = None, params_file: str | Path = DEFAULT_PARAMS_FILE,
+               metrics_out: str | Path | None = None, record: str | None = None,
+               use_sim_time: bool = True, domain_id: int | None = None,
+               progress: bool = True, stall_timeout: float = 20.0) -> LaunchResult:
+    """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage,
+    3 a node died / the graph stalled, 130 interrupted."""
+    def say(msg: str) -> None:
+        if progress:
+            print(f"[launch] {msg}", file=sys.stderr, flush=True)
+
+    if record is not None:
+        return LaunchResult(2, message="--record is not implemented yet (MCAP issue): the "
+                            "recorder node will be started here as a sixth process")
+    params_file = Path(params_file)
+    plan = load_plan(plan_path)
+    cp_sec = _section(params_file, "cp_controller")
+    wb_sec = _section(params_file, "zmp_admittance_controller")
+    walk_start = float(cp_sec.get("walk_start_time", 0.0))
+    n = walk_ticks(plan, walk_start, duration)
+    n_steps = len(plan.steps)
+    domain_id = domain_id if domain_id is not None else 1 + os.getpid() % 100
+    env = ros_env(domain_id)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    tmp = Path(tempfile.mkdtemp(prefix="cp_walking_launch_"))
+    stats_file = tmp / "sim_bridge_stats.json"
+    sim = "true" if use_sim_time else "false"
+    overrides = {
+        "footstep_planner": {"plan_file": str(Path(plan_path).resolve())},
+        "state_estimator": {},
+        "cp_controller": {"controller": controller},
+        "zmp_admittance_controller": {"controller": controller},
+        "sim_bridge": {"mode": mode, "stats_file": str(stats_file), "min_observers": "1",
+                       "initial_com_height": repr(float(wb_sec.get("com_height", 0.85)))},
+    }
+    obs = _Observer(domain_id, n)
+    result = LaunchResult(0)
+    cpu0: dict[str, tuple[int, float]] = {}
+    t_start = time.monotonic()
+    try:
+        with ProcessGroup(env=env) as group:
+            for name in NODES:
+                cmd = node_command(executable(name), params_file,
+                                   {"use_sim_time": sim, **overrides[name]})
+                proc = group.start(name, cmd)
+                say(f"started {name} (pid {proc.pid})")
+            say(f"ROS_DOMAIN_ID={domain_id}; waiting for the graph to connect "
+                f"({mode}, {controller}, {n} ticks)")
+            last_progress = last_new = time.monotonic()
+            seen = -1
+            while not obs.done():
+                obs.lean.spin_once()
+                now = time.monotonic()
+                dead = group.poll()
+                if dead:
+                    d = dead[0]
+                    result.code = 3
+                    result.message = f"node '{d.name}' died with exit code {d.returncode}"
+                    break
+                if group.stop_requested:
+                    result.code, result.message = 130, "interrupted"
+                    break
+                if obs.last_tick != seen:
+                    if seen < 0:
+                        say("graph connected; walking")
+                        cpu0 = {nm: (_cpu_ticks(p.pid), now) for nm, p in group.procs.items()}
+                    seen, last_new = obs.last_tick, now
+                elif now - last_new > (stall_timeout if seen >= 0 else 3 * stall_timeout):
+                    result.code = 3
+                    result.message = (f"graph stalled at tick {seen}" if seen >= 0 else
+                                      "graph did not connect")
+                    break
+                if now - last_progress > 0.5 and seen >= 0:
+                    tp = seen * TICK - walk_start
+                    steps = GaitSchedule(plan).steps_completed(tp)
+                    say(f"sim t={seen * TICK:6.3f} s  step {steps} of {n_steps}  "
+                        f"({seen + 1}/{n} ticks)")
+                    last_progress = now
+            hz = os.sysconf("SC_CLK_TCK")
+            now = time.monotonic()
+            cpu = {nm: 100.0 * (_cpu_ticks(p.pid) - cpu0[nm][0]) / hz / (now - cpu0[nm][1])
+                   for nm, p in group.procs.items() if nm in cpu0 and now > cpu0[nm][1]}
+            result.exits = group.shutdown()
+    finally:
+        obs.close()
+    wall = time.monotonic() - t_start
+    if result.code:
+        say(f"ERROR: {result.message}; all nodes stopped")
+        return result
+    k_end = obs.complete_ticks() if obs.fallen_at is None else obs.fallen_at + 1
+    result.log = build_log(plan, walk_start, obs.rows, min(k_end, n))
+    try:
+        m = walk_metrics(result.log, controller, n_steps)
+    except ValueError as exc:  # e.g. --duration shorter than walk_start_time
+        m = {"controller": controller, "fell": bool(obs.fallen_at is not None),
+             "steps_completed": 0, "steps_planned": n_steps, "note": str(exc),
+             "duration_s": result.log.n * TICK}
+    stats = json.loads(stats_file.read_text()) if stats_file.exists() else {}
+    m.update({"mode": mode, "wall_time_s": wall, "cpu_percent": cpu, "sim_bridge": stats,
+              "real_time_factor": stats.get("real_time_factor", float("nan"))})
+    result.metrics = m
+    result.code = 1 if m["fell"] else 0
+    say(f"done: {m['duration_s']:.2f} s simulated, fell={m['fell']}, steps "
+        f"{m['steps_completed']}/{n_steps}, lockstep timeouts {stats.get('timeouts')}, "
+        f"bridge RTF {m['real_time_factor']:.2f}")
+    if metrics_out:
+        Path(metrics_out).write_text(json.dumps(m, indent=2) + "\n")
+    shutil.rmtree(tmp, ignore_errors=True)
+    return result
+
+
+def cmd_launch(args: object) -> int:
+    """CLI handler of ``cp-walking launch`` (argparse namespace from ``cli.build_parser``)."""
+    from cp_walking.footsteps import PlanError
+
+    try:
+        res = run_launch(args.plan, args.controller, args.mode, args.duration,  # type: ignore[attr-defined]
+                         args.params, args.metrics, args.record)  # type: ignore[attr-defined]
+    except (PlanError, OSError) as exc:
+        print(f"cp-walking launch: {exc}", file=sys.stderr)
+        return 2
+    if res.code == 2:
+        print(f"cp-walking launch: {res.message}", file=sys.stderr)
+    return res.code
+
+
+def add_parser(sub: object, default_plan: str, default_params: str) -> None:
+    """Register the ``launch`` subcommand on an argparse subparsers object."""
+    p = sub.add_parser("launch", help="walk a plan as a ROS 2 node graph (5 processes)")  # type: ignore[attr-defined]
+    p.add_argument("--plan", default=default_plan, help="footstep plan YAML")
+    p.add_argument("--controller", choices=("lip", "extended"), default="extended")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--duration", type=float, help="sim seconds (default: plan + 0.5 s)")
+    p.add_argument("--params", default=default_params, help="parameters YAML")
+    p.add_argument("--record", metavar="BAG_DIR", help="record an MCAP bag (not yet)")
+    p.add_argument("--metrics", help="write the metrics JSON here")
+    p.set_defaults(func=cmd_launch)

@@ -1,0 +1,113 @@
+"""``zmp_admittance_controller`` node: state + CP command -> joint position commands.
+
+Thin wrapper of :class:`cp_walking.whole_body_controller.WholeBodyStage`: the position-based
+ZMP controller (21)-(22), the swing trajectory and the whole-body IK. Publishes
+``/joint_position_controller/commands`` (reliable, in the order of the ``joints`` parameter,
+``layout.dim[0].label = "tick=<k>"``) and ``/cp_walking/com_command`` (CoM target, IK status).
+A non-finite joint vector is never published.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from std_msgs.msg import Float64MultiArray
+
+from cp_walking.footsteps import FootstepPlan
+from cp_walking.nodes.graph_node import GraphNode
+from cp_walking.nodes.messages import (
+    COM_COMMAND,
+    COM_COMMAND_LAYOUT,
+    CP_COMMAND,
+    CP_COMMAND_LAYOUT,
+    JOINT_COMMANDS,
+    STATE,
+    STATE_LAYOUT,
+    command_msg,
+    joint_order,
+    tick_of_seconds,
+)
+from cp_walking.nodes.ros_common import GRAPH_QOS, LabelError, ParameterError, ParamSpec, run_node
+from cp_walking.nodes.stages import make_whole_body
+from cp_walking.robot_model import JOINT_NAMES, RobotModel
+from cp_walking.state import CpCommand, EstimatedState
+from cp_walking.validation import NonFiniteInputError
+from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS
+
+JOINTS_PARAM = ParamSpec("joints", list[str], "joint order of the position command (as the "
+                         "ros2_control forward_command_controller 'joints')",
+                         default=list(JOINT_NAMES))
+
+
+class ZmpAdmittanceNode(GraphNode):
+    """Runs the whole-body stage once both the state and the CP command of a tick arrived."""
+
+    def __init__(self) -> None:
+        super().__init__("zmp_admittance_controller", (*WHOLE_BODY_PARAMS, JOINTS_PARAM))
+        try:
+            # command[i] = joint joints[i]; q is in JOINT_NAMES order
+            self._out = joint_order(JOINT_NAMES, self.params["joints"])
+        except ValueError as exc:
+            raise ParameterError(f"node 'zmp_admittance_controller': parameter 'joints': "
+                                 f"{exc}") from None
+        self._state: EstimatedState | None = None
+        self._cmd: CpCommand | None = None
+        self._last_tick = -1
+        self._msg = Float64MultiArray()
+        self._com_msg = Float64MultiArray()
+
+    def on_plan(self, plan: FootstepPlan) -> None:
+        self.stage, _ = make_whole_body(RobotModel.load(), plan, self.params)
+        self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, GRAPH_QOS)
+        self.com_pub = self.create_publisher(Float64MultiArray, COM_COMMAND, GRAPH_QOS)
+        self.create_subscription(Float64MultiArray, STATE, self._on_state, GRAPH_QOS)
+        self.create_subscription(Float64MultiArray, CP_COMMAND, self._on_cmd, GRAPH_QOS)
+
+    def _on_state(self, msg: Float64MultiArray) -> None:
+        try:
+            self._state = EstimatedState.from_array(STATE_LAYOUT.unpack(msg, STATE))
+        except (LabelError, NonFiniteInputError, ValueError) as exc:
+            self.get_logger().error(f"state rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self._try_tick()
+
+    def _on_cmd(self, msg: Float64MultiArray) -> None:
+        try:
+            self._cmd = CpCommand.from_array(CP_COMMAND_LAYOUT.unpack(msg, CP_COMMAND))
+        except (LabelError, NonFiniteInputError, ValueError) as exc:
+            self.get_logger().error(f"CP command rejected: {exc}", throttle_duration_sec=1.0)
+            return
+        self._try_tick()
+
+    def _try_tick(self) -> None:
+        s, c = self._state, self._cmd
+        if s is None or c is None or s.t != c.t:
+            return
+        tick = tick_of_seconds(s.t)
+        if tick <= self._last_tick:
+            return
+        self._last_tick = tick
+        try:
+            wb = self.stage.update(s, c)
+        except (NonFiniteInputError, ValueError) as exc:
+            self.get_logger().error(f"tick {tick}: whole-body update failed, no command: {exc}",
+                                    throttle_duration_sec=1.0)
+            return
+        q = np.asarray(wb.joints, dtype=float)
+        if q.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(q)):
+            self.get_logger().error(f"tick {tick}: non-finite joint command withheld: "
+                                    f"{q.tolist()}", throttle_duration_sec=1.0)
+            return
+        self.pub.publish(command_msg(self._msg, tick, q[self._out]))
+        com = wb.com_target
+        self.com_pub.publish(COM_COMMAND_LAYOUT.pack(
+            (s.t, com[0], com[1], com[2], float(wb.ik_ok)),
+            self._com_msg))
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run cp_walking zmp_admittance_controller --ros-args --params-file ...``."""
+    run_node(ZmpAdmittanceNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,258 @@
+"""``sim_bridge`` node: the MuJoCo biped behind a ros2_control-like interface at 1 kHz sim time.
+
+Publishes per tick ``k`` (stamp ``k * TICK_NS`` ns): ``/clock``, ``/joint_states``,
+``/imu_sensor_broadcaster/imu``, ``/left_foot_ft/wrench``, ``/right_foot_ft/wrench`` and the
+ground truth ``/sim/ground_truth`` (evaluation only); takes ``/joint_position_controller/commands``.
+
+Modes: ``lockstep`` (default, deterministic) steps when the command answering tick ``k``
+(``layout.dim[0].label == "tick=k"``) arrived, or after ``command_timeout`` wall seconds
+(counted, the last valid command is held); ``realtime`` steps on a wall-clock period of
+``1/rate`` and applies commands as they arrive (achieved rate and sensor->command latency
+reported at exit). A command of the wrong length or holding NaN/inf is logged and rejected (the
+last valid command is held); an all-NaN command means "no command" (ros2_control).
+
+The initial state equals ``run_walk``'s: ``initial_configuration(robot, plan, com_height)``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from rosgraph_msgs.msg import Clock
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
+
+from cp_walking.footsteps import FootstepPlan
+from cp_walking.nodes.graph_node import GraphNode
+from cp_walking.nodes.messages import (
+    CLOCK,
+    GROUND_TRUTH,
+    GROUND_TRUTH_LAYOUT,
+    IMU,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    WRENCH,
+    SensorMessages,
+    command_tick,
+    joint_order,
+)
+from cp_walking.nodes.ros_common import (
+    GRAPH_QOS,
+    SENSOR_QOS,
+    ParameterError,
+    ParamSpec,
+    ns_to_time,
+    run_node,
+)
+from cp_walking.robot_model import RobotModel
+from cp_walking.sensors import TICK_NS, stamp_to_seconds
+from cp_walking.walking_loop import initial_configuration
+from sim_bridge.physics import JOINT_NAMES, BipedSim
+from sim_bridge.sensor_frame import read_sensor_frame
+
+LOCKSTEP, REALTIME = "lockstep", "realtime"
+
+SIM_BRIDGE_PARAMS = (
+    ParamSpec("mode", str, "lockstep (step when the tick's command arrived) or realtime "
+              "(wall-clock rate)", default=LOCKSTEP, choices=(LOCKSTEP, REALTIME)),
+    ParamSpec("rate", float, "physics rate [Hz]; must equal 1 / the MJCF timestep",
+              default=1000.0, min=1.0, max=10000.0),
+    ParamSpec("command_timeout", float, "lockstep: wall time to wait for a tick's command "
+              "before stepping with the held one [s]", default=0.5, min=1e-3, max=60.0),
+    ParamSpec("startup_timeout", float, "lockstep: wall time to wait for the first command "
+              "[s]", default=30.0, min=1e-3, max=600.0),
+    ParamSpec("fall_height", float, "pelvis height below which the robot has fallen [m] "
+              "(ground truth flag)", default=0.45, min=0.0, max=2.0),
+    ParamSpec("initial_com_height", float, "CoM height of the standing start [m] (= the "
+              "admittance controller's com_height, as in run_walk)", default=0.85, min=0.3,
+              max=2.0),
+    ParamSpec("min_observers", int, "wait for this many /sim/ground_truth subscribers "
+              "before tick 0 (the launcher sets 1)", default=0, min=0, max=100),
+    ParamSpec("joints", list[str], "joint order of the position command", default=list(
+        JOINT_NAMES)),
+    ParamSpec("stats_file", str, "write run statistics (rate, timeouts, latency) as JSON "
+              "here at exit; empty = none", default=""),
+)
+
+
+class SimBridgeNode(GraphNode):
+    """Owns :class:`BipedSim`; publishes the sensors of tick k, steps on its command."""
+
+    def __init__(self) -> None:
+        super().__init__("sim_bridge", SIM_BRIDGE_PARAMS)
+        p = self.params
+        try:
+            self._cmd_order = joint_order(p["joints"], JOINT_NAMES)  # q = data[order]
+        except ValueError as exc:
+            raise ParameterError(f"node 'sim_bridge': parameter 'joints': {exc}") from None
+        self.sim = BipedSim()
+        if abs(self.sim.timestep * p["rate"] - 1.0) > 1e-9:
+            raise ParameterError(f"node 'sim_bridge': parameter 'rate' = {p['rate']} Hz does "
+                                 f"not match the MJCF timestep {self.sim.timestep} s")
+        self.k = 0
+        self.held: np.ndarray | None = None
+        self.answered = False
+        self.fallen = False
+        self.stats = {"mode": p["mode"], "ticks": 0, "timeouts": 0, "stale": 0, "rejected": 0,
+                      "overruns": 0}
+        self._lat: list[int] = []
+        self._last_cmd_tick = -1
+        self._t_pub = np.zeros(1 << 16, dtype=np.int64)
+        self._gt = np.zeros(len(GROUND_TRUTH_LAYOUT.names))
+        self._gt_msg = Float64MultiArray()
+
+    def on_plan(self, plan: FootstepPlan) -> None:
+        q0 = initial_configuration(RobotModel.load(), plan, self.params["initial_com_height"])
+        self.sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
+        self.held = q0[7:].copy()
+        self.msgs = SensorMessages(JOINT_NAMES)
+        self.p_clock = self.create_publisher(Clock, CLOCK, SENSOR_QOS)
+        self.p_js = self.create_publisher(JointState, JOINT_STATES, SENSOR_QOS)
+        self.p_imu = self.create_publisher(Imu, IMU, SENSOR_QOS)
+        self.p_ft = {s: self.create_publisher(WrenchStamped, t, SENSOR_QOS)
+                     for s, t in WRENCH.items()}
+        self.p_gt = self.create_publisher(Float64MultiArray, GROUND_TRUTH, GRAPH_QOS)
+        self.sub_cmd = self.create_subscription(Float64MultiArray, JOINT_COMMANDS,
+                                                self._on_command, GRAPH_QOS)
+
+    # --- commands -------------------------------------------------------------------------
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        tick = command_tick(msg)
+        lockstep = self.params["mode"] == LOCKSTEP
+        if tick is not None and (tick != self.k if lockstep else tick <= self._last_cmd_tick):
+            self.stats["stale"] += 1
+            return
+        if tick is not None:
+            self._last_cmd_tick = tick
+            self._lat.append(time.monotonic_ns() - int(self._t_pub[tick % len(self._t_pub)]))
+        data = np.asarray(msg.data, dtype=float)
+        self.answered = True
+        log = self.get_logger()
+        if data.shape != (len(JOINT_NAMES),):
+            self.stats["rejected"] += 1
+            log.error(f"command for tick {tick} rejected: {data.size} values, expected "
+                      f"{len(JOINT_NAMES)} (parameter 'joints'); holding the last valid "
+                      "command", throttle_duration_sec=1.0)
+            return
+        if np.all(np.isnan(data)):
+            return  # ros2_control: all-NaN = no command; hold
+        if not np.all(np.isfinite(data)):
+            self.stats["rejected"] += 1
+            bad = [self.params["joints"][i] for i in np.flatnonzero(~np.isfinite(data))]
+            log.error(f"command for tick {tick} rejected: non-finite value(s) for {bad}; "
+                      "holding the last valid command", throttle_duration_sec=1.0)
+            return
+        self.held = data[self._cmd_order]
+
+    # --- one tick ---------------------------------------------------------------------------
+    def _publish_tick(self) -> None:
+        k, sim = self.k, self.sim
+        t = stamp_to_seconds(k * TICK_NS)
+        frame = read_sensor_frame(sim, t)
+        self.msgs.fill(k, frame, sim.joint_efforts())
+        self._t_pub[k % len(self._t_pub)] = time.monotonic_ns()
+        self.p_js.publish(self.msgs.joint_states)
+        self.p_imu.publish(self.msgs.imu)
+        self.p_ft["left"].publish(self.msgs.wrench["left"])
+        self.p_ft["right"].publish(self.msgs.wrench["right"])
+        self.p_clock.publish(Clock(clock=ns_to_time(k * TICK_NS)))
+        pos, quat = sim.base_pose()
+        self.fallen = self.fallen or pos[2] < self.params["fall_height"] \
+            or sim.non_foot_floor_contact()
+        gt = self._gt
+        gt[0] = t
+        gt[1:4] = sim.true_com()
+        gt[4:7] = sim.true_com_velocity()
+        gt[7:10] = pos
+        gt[10:14] = quat
+        gt[14] = float(self.fallen)
+        self.p_gt.publish(GROUND_TRUTH_LAYOUT.pack(gt, self._gt_msg))
+
+    def _step(self) -> None:
+        assert self.held is not None
+        self.sim.step(self.held)
+        self.k += 1
+        self.stats["ticks"] = self.k
+        self.answered = False
+
+    def _connected(self) -> bool:
+        pubs = (self.p_js, self.p_imu, *self.p_ft.values())
+        return all(p.get_subscription_count() >= 1 for p in pubs) \
+            and self.sub_cmd.get_publisher_count() >= 1 \
+            and self.p_gt.get_subscription_count() >= self.params["min_observers"]
+
+    def run(self) -> None:
+        lean = self.lean
+        while not self.stop_requested and self.context.ok() and (
+                self.held is None or not self._connected()):
+            lean.spin_once(50_000_000)
+        if self.stop_requested or not self.context.ok():
+            return
+        self.get_logger().info(f"graph connected; starting in {self.params['mode']} mode")
+        t0 = time.monotonic_ns()
+        try:
+            if self.params["mode"] == LOCKSTEP:
+                self._run_lockstep()
+            else:
+                self._run_realtime()
+        finally:
+            self._report(time.monotonic_ns() - t0)
+
+    def _run_lockstep(self) -> None:
+        p, lean, log = self.params, self.lean, self.get_logger()
+        self._publish_tick()
+        deadline = time.monotonic_ns() + int(p["startup_timeout"] * 1e9)
+        timeout_ns = int(p["command_timeout"] * 1e9)
+        while not self.stop_requested and self.context.ok():
+            now = time.monotonic_ns()
+            if not self.answered and now < deadline:
+                lean.spin_once(deadline - now)
+                continue
+            if not self.answered:
+                self.stats["timeouts"] += 1
+                log.warning(f"no command for tick {self.k} within the timeout: holding the "
+                            f"last command ({self.stats['timeouts']} timeouts)",
+                            throttle_duration_sec=1.0)
+            self._step()
+            self._publish_tick()
+            deadline = time.monotonic_ns() + timeout_ns
+
+    def _run_realtime(self) -> None:
+        lean = self.lean
+        period = int(round(1e9 / self.params["rate"]))
+        t_next = time.monotonic_ns()
+        while not self.stop_requested and self.context.ok():
+            self._publish_tick()
+            t_next += period
+            while (now := time.monotonic_ns()) < t_next and not self.stop_requested:
+                lean.spin_once(t_next - now)
+            self._step()
+            if time.monotonic_ns() - t_next > period:
+                self.stats["overruns"] += 1
+                t_next = time.monotonic_ns()
+
+    def _report(self, wall_ns: int) -> None:
+        s = self.stats
+        s["wall_s"] = wall_ns * 1e-9
+        s["sim_time_s"] = self.k * TICK_NS * 1e-9
+        s["rate_hz"] = self.k / s["wall_s"] if wall_ns > 0 else 0.0
+        s["real_time_factor"] = s["sim_time_s"] / s["wall_s"] if wall_ns > 0 else 0.0
+        lat = np.array(self._lat[1:], dtype=float) * 1e-6  # ms; the first one includes startup
+        s["latency_median_ms"] = float(np.median(lat)) if lat.size else None
+        s["latency_p99_ms"] = float(np.percentile(lat, 99)) if lat.size else None
+        self.get_logger().info("run statistics: " + json.dumps(s))
+        if self.params["stats_file"]:
+            Path(self.params["stats_file"]).write_text(json.dumps(s, indent=2) + "\n")
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run cp_walking sim_bridge --ros-args --params-file config/cp_walking.yaml``."""
+    run_node(SimBridgeNode, args)
+
+
+if __name__ == "__main__":
+    main()
