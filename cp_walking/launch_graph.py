@@ -183,10 +183,21 @@ class _Observer:
         missing = np.flatnonzero(~have)
         return int(missing[0]) if missing.size else self.n
 
-    def done(self) -> bool:
-        """All ticks observed, or every tick up to (and including) the fall."""
+    def done(self, lockstep: bool) -> bool:
+        """All ticks observed, or every tick up to (and including) the fall. In real-time
+        mode ticks may lack a state or command (the controller skipped them): done once the
+        bridge's ground truth reached the last tick (or the fall)."""
         end = self.n if self.fallen_at is None else self.fallen_at + 1
+        if not lockstep:
+            return self.last_tick >= end - 1
         return min(self.count.values()) >= end and self.complete_ticks() >= end
+
+    def rows_upto(self, end: int, lockstep: bool) -> dict[str, np.ndarray]:
+        """Rows of ticks < ``end``: a prefix in lockstep, the complete ticks in real time."""
+        if lockstep:
+            return {k: r[:end] for k, r in self.rows.items()}
+        have = np.all([~np.isnan(r[:end, 0]) for r in self.rows.values()], axis=0)
+        return {k: r[:end][have] for k, r in self.rows.items()}
 
     def close(self) -> None:
         import rclpy
@@ -245,7 +256,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                 f"({mode}, {controller}, {n} ticks)")
             last_progress = last_new = time.monotonic()
             seen = -1
-            while not obs.done():
+            while not obs.done(mode == "lockstep"):
                 obs.lean.spin_once()
                 now = time.monotonic()
                 dead = group.poll()
@@ -284,8 +295,13 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     if result.code:
         say(f"ERROR: {result.message}; all nodes stopped")
         return result
-    k_end = obs.complete_ticks() if obs.fallen_at is None else obs.fallen_at + 1
-    result.log = build_log(plan, walk_start, obs.rows, min(k_end, n))
+    lockstep = mode == "lockstep"
+    if lockstep:
+        k_end = obs.complete_ticks() if obs.fallen_at is None else obs.fallen_at + 1
+    else:
+        k_end = n if obs.fallen_at is None else obs.fallen_at + 1
+    rows = obs.rows_upto(min(k_end, n), lockstep)
+    result.log = build_log(plan, walk_start, rows, len(rows["state"]))
     try:
         m = walk_metrics(result.log, controller, n_steps)
     except ValueError as exc:  # e.g. --duration shorter than walk_start_time

@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rosgraph_msgs.msg import Clock
 from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 

@@ -1,0 +1,62 @@
+"""Launch test: the five-process graph in lockstep walks the paper plan exactly as run_walk.
+
+One graph run serves the equivalence and the launch assertions (the ROS tests must stay fast).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from cp_walking.footsteps import load_plan
+from cp_walking.launch_graph import NODES, run_launch
+from cp_walking.params import CONFIG_DIR
+from cp_walking.walking_loop import run_walk
+
+PAPER = CONFIG_DIR / "paper_plan.yaml"
+CP_ERROR_BOUND_MM = 50.0  # mean |CP error| bound of the walk (paper Fig. 7 scale)
+
+
+@pytest.fixture(scope="module")
+def runs() -> tuple:
+    ref = run_walk(load_plan(PAPER), "extended")
+    graph = run_launch(PAPER, "extended", "lockstep", domain_id=60 + os.getpid() % 20,
+                       progress=False)
+    return ref, graph
+
+
+
+
+def test_graph_com_trajectory_is_bit_identical_to_run_walk(runs: tuple) -> None:
+    ref, graph = runs
+    assert graph.log is not None, graph.message
+    assert graph.log.n == ref.log.n
+    a, b = ref.log.column("com"), graph.log.column("com")
+    assert np.max(np.abs(a - b)) <= 1e-6
+    assert np.array_equal(a, b)  # lockstep + float64 messages + integer stamps: bit-identical
+    assert np.array_equal(ref.log.column("com_true"), graph.log.column("com_true"))
+    for key in ("fell", "steps_completed", "cp_error_mean_abs_x_mm", "ik_unreachable_ticks"):
+        assert graph.metrics[key] == ref.metrics[key], key
+
+
+def test_graph_ran_without_timeouts_and_tore_down_cleanly(runs: tuple) -> None:
+    _, graph = runs
+    assert graph.metrics["sim_bridge"]["timeouts"] == 0
+    assert graph.metrics["sim_bridge"]["rejected"] == 0
+    assert {e.name for e in graph.exits} == set(NODES)
+    assert all(e.returncode == 0 for e in graph.exits), graph.exits
+
+
+@pytest.mark.xfail(reason="WAITS FOR THE WALK: the core walk still falls on the paper plan "
+                   "(run_walk too, see the equivalence test); this must pass once it walks",
+                   strict=False)
+def test_graph_walks_the_paper_plan(runs: tuple) -> None:
+    _, graph = runs
+    m = graph.metrics
+    assert not m["fell"]
+    assert m["steps_completed"] == m["steps_planned"] == 4
+    assert m["cp_error_mean_abs_x_mm"] < CP_ERROR_BOUND_MM
+    assert m["cp_error_mean_abs_y_mm"] < CP_ERROR_BOUND_MM
+    assert graph.code == 0

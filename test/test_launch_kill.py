@@ -1,0 +1,48 @@
+"""Killing the controller mid-walk: the launcher names the dead node, exits non-zero and leaves
+no process behind."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+
+
+def test_killing_cp_controller_stops_the_graph_and_reports_it(tmp_path: Path) -> None:
+    cli = Path(sys.executable).parent / "cp-walking"
+    cmd = [str(cli)] if cli.exists() else [sys.executable, "-m", "cp_walking.cli"]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(40 + os.getpid() % 20))
+    log = tmp_path / "launch.log"
+    proc = subprocess.Popen([*cmd, "launch", "--duration", "3.0"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
+                            start_new_session=True)
+    try:
+        end = time.monotonic() + 60
+        while "step 0 of 4" not in log.read_text() and time.monotonic() < end:
+            assert proc.poll() is None, log.read_text()
+            time.sleep(0.1)
+        text = log.read_text()
+        pids = {m[0]: int(m[1]) for m in re.findall(r"started (\w+) \(pid (\d+)\)", text)}
+        assert len(pids) == 5, text
+        os.kill(pids["cp_controller"], 9)
+        rc = proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, 9)
+            proc.wait()
+    text = log.read_text()
+    assert rc == 3, text
+    assert "node 'cp_controller' died with exit code -9" in text
+    time.sleep(0.2)
+    assert not [n for n, p in pids.items() if _alive(p)], text

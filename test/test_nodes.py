@@ -1,0 +1,231 @@
+"""Node tests on real processes over DDS (own ROS_DOMAIN_ID, localhost, everything killed):
+startup parameter validation, bad input on each subscribed topic, the bridge's command
+handling (wrong length, NaN, all-NaN, timeout hold)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cp_walking.launch_graph import executable
+from cp_walking.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
+
+DOMAIN = 20 + os.getpid() % 20
+PAPER = CONFIG_DIR / "paper_plan.yaml"
+
+
+def _env() -> dict[str, str]:
+    return dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+def _start(name: str, log: Path, *ros: str) -> subprocess.Popen:
+    cmd = [*executable(name), "--ros-args", "--params-file", str(DEFAULT_PARAMS_FILE), *ros]
+    return subprocess.Popen(cmd, env=_env(), stdout=log.open("w"), stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def _stop(*procs: subprocess.Popen) -> None:
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(5)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+@pytest.mark.parametrize(("node", "override", "phrase"), [
+    ("cp_controller", "t_ech:=5.0", "'t_ech'"),
+    ("cp_controller", "controller:=foo", "must be one of"),
+    ("sim_bridge", "rate:=1000", "'rate'"),
+    ("zmp_admittance_controller", "joints:=[a,b]", "'joints'"),
+    ("footstep_planner", "plan_file:=/nonexistent.yaml", "'plan_file'"),
+])
+def test_bad_parameter_exits_2_naming_it(node: str, override: str, phrase: str) -> None:
+    cmd = [*executable(node), "--ros-args", "--params-file", str(DEFAULT_PARAMS_FILE),
+           "-p", override]
+    out = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2, out.stderr
+    assert phrase in out.stderr
+
+
+class _Probe:
+    """rclpy test node in this process (own context)."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.node import Node
+
+        self.rclpy = rclpy
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=DOMAIN)
+        self.node = Node("test_probe", context=self.ctx)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+
+    def spin_until(self, cond, timeout: float) -> bool:  # noqa: ANN001
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if cond():
+                return True
+            self.ex.spin_once(timeout_sec=0.01)
+        return cond()
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.ctx)
+
+
+def _plan_pub(probe: _Probe):  # noqa: ANN202
+    from std_msgs.msg import String
+
+    from cp_walking.nodes.messages import FOOTSTEP_PLAN
+    from cp_walking.nodes.ros_common import LATCHED_QOS
+
+    return probe.node.create_publisher(String, FOOTSTEP_PLAN, LATCHED_QOS)
+
+
+def test_estimator_and_admittance_reject_bad_input_and_keep_running(tmp_path: Path) -> None:
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Float64MultiArray, String
+
+    from cp_walking.footsteps import load_plan
+    from cp_walking.nodes import messages as M
+    from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS
+    from cp_walking.robot_model import RobotModel
+    from cp_walking.walking_loop import initial_configuration
+    from sim_bridge.physics import JOINT_NAMES, BipedSim
+    from sim_bridge.sensor_frame import read_sensor_frame
+
+    est_log, adm_log = tmp_path / "est.log", tmp_path / "adm.log"
+    est = _start("state_estimator", est_log)
+    adm = _start("zmp_admittance_controller", adm_log)
+    probe = _Probe()
+    try:
+        n = probe.node
+        plan_pub = _plan_pub(probe)
+        states: list = []
+        commands: list = []
+        n.create_subscription(Float64MultiArray, M.STATE, states.append, GRAPH_QOS)
+        n.create_subscription(Float64MultiArray, M.JOINT_COMMANDS, commands.append, GRAPH_QOS)
+        pubs = {"js": n.create_publisher(JointState, M.JOINT_STATES, SENSOR_QOS),
+                "imu": n.create_publisher(Imu, M.IMU, SENSOR_QOS),
+                "left": n.create_publisher(WrenchStamped, M.WRENCH["left"], SENSOR_QOS),
+                "right": n.create_publisher(WrenchStamped, M.WRENCH["right"], SENSOR_QOS)}
+        state_pub = n.create_publisher(Float64MultiArray, M.STATE, GRAPH_QOS)
+        # 1. malformed plan: logged, nodes keep waiting
+        plan_pub.publish(String(data="plan: {initial: [1, 2"))
+        assert probe.spin_until(lambda: "malformed footstep plan" in est_log.read_text()
+                                and "malformed footstep plan" in adm_log.read_text(), 20)
+        plan = load_plan(PAPER)
+        plan_pub.publish(M.plan_to_msg(plan))
+        assert probe.spin_until(lambda: all(p.get_subscription_count() >= 1
+                                            for p in pubs.values()), 30), est_log.read_text()
+        assert probe.spin_until(lambda: state_pub.get_subscription_count() >= 2, 30)
+        sim = BipedSim()
+        q0 = initial_configuration(RobotModel.load(), plan, 0.85)
+        sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
+        msgs = M.SensorMessages(JOINT_NAMES)
+
+        def send(tick: int, nan_wrench: bool = False) -> None:
+            msgs.fill(tick, read_sensor_frame(sim, tick * 1e-3), sim.joint_efforts())
+            if nan_wrench:
+                msgs.wrench["left"].wrench.force.z = float("nan")
+            for key, m in (("js", msgs.joint_states), ("imu", msgs.imu),
+                           ("left", msgs.wrench["left"]), ("right", msgs.wrench["right"])):
+                pubs[key].publish(m)
+
+        # 2. a valid tick gives a state; 3. a NaN wrench is rejected; 4. the next tick works
+        send(0)
+        assert probe.spin_until(lambda: len(states) == 1, 10)
+        send(1, nan_wrench=True)
+        assert probe.spin_until(lambda: "left_force" in est_log.read_text(), 10)
+        send(2)
+        assert probe.spin_until(lambda: len(states) == 2, 10)
+        assert [round(s.data[0] * 1e3) for s in states] == [0, 2]
+        # 5. a state with NaN, and one with wrong labels, reach the admittance controller
+        bad = Float64MultiArray()
+        bad.layout = states[-1].layout
+        bad.data = [float("nan")] * len(states[-1].data)
+        state_pub.publish(bad)
+        assert probe.spin_until(lambda: "non-finite field(s) t=nan" in adm_log.read_text(), 10)
+        probe.spin_until(lambda: False, 1.1)  # error logs are throttled to one per second
+        state_pub.publish(Float64MultiArray(data=[0.0] * 3))
+        assert probe.spin_until(lambda: "labels do not match" in adm_log.read_text(), 10)
+        assert est.poll() is None and adm.poll() is None  # both keep running
+        # no CP command was ever sent, so no joint command; none carries NaN anyway
+        assert all(np.all(np.isfinite(c.data)) for c in commands)
+    finally:
+        probe.close()
+        _stop(est, adm)
+    assert "non-finite" in est_log.read_text() or "not finite" in est_log.read_text()
+
+
+def test_bridge_rejects_bad_commands_holds_on_timeout_and_never_emits_nan(
+        tmp_path: Path) -> None:
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from cp_walking.footsteps import load_plan
+    from cp_walking.nodes import messages as M
+    from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS
+
+    log, stats = tmp_path / "bridge.log", tmp_path / "stats.json"
+    bridge = _start("sim_bridge", log, "-p", "command_timeout:=0.02", "-p",
+                    f"stats_file:={stats}")
+    probe = _Probe()
+    try:
+        n = probe.node
+        plan_pub = _plan_pub(probe)
+        plan_pub.publish(M.plan_to_msg(load_plan(PAPER)))
+        joint_states: list = []
+        truth: list = []
+        n.create_subscription(JointState, M.JOINT_STATES, joint_states.append, SENSOR_QOS)
+        n.create_subscription(Imu, M.IMU, lambda m: None, SENSOR_QOS)
+        for t in M.WRENCH.values():
+            n.create_subscription(WrenchStamped, t, lambda m: None, SENSOR_QOS)
+        n.create_subscription(Float64MultiArray, M.GROUND_TRUTH, truth.append, GRAPH_QOS)
+        cmd_pub = n.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, GRAPH_QOS)
+        answered: set[int] = set()
+
+        def answer() -> bool:
+            if not joint_states:
+                return False
+            k = M.stamp_tick(joint_states[-1])
+            if k not in answered and k <= 5:
+                answered.add(k)
+                q = np.array(joint_states[-1].position)
+                data = {0: q[:5], 1: np.where(np.arange(12) == 3, np.nan, q),
+                        2: np.full(12, np.nan)}.get(k, q)
+                cmd_pub.publish(M.command_msg(Float64MultiArray(), k, data))
+            return k >= 30
+
+        assert probe.spin_until(answer, 40), log.read_text()
+        assert bridge.poll() is None
+    finally:
+        probe.close()
+        _stop(bridge)
+    s = json.loads(stats.read_text())
+    text = log.read_text()
+    assert s["rejected"] == 2
+    assert s["timeouts"] >= 20  # after tick 5 nobody answers: the bridge holds and steps on
+    assert "5 values, expected 12" in text
+    assert "non-finite value(s) for ['left_knee']" in text
+    assert "holding the last command" in text
+    gt = np.array([m.data for m in truth])
+    assert np.all(np.isfinite(gt)) and gt[-1][-1] == 0.0  # held command: standing, not fallen
+    assert all(np.all(np.isfinite(m.position)) for m in joint_states)
