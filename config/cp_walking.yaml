@@ -11,13 +11,14 @@ state_estimator:
     contact_on_threshold: 50.0    # [N]
     contact_off_threshold: 25.0   # [N]
     com_velocity_cutoff: 60.0     # [Hz]
+    multibody_cutoff: 10.0        # [Hz] low-pass of the z-double-dot and L-dot estimates
     compensate_sole_weight: true
     dt: 0.001                     # [s]
 
 cp_controller:
   ros__parameters:
     controller: extended          # lip | extended
-    t_ech: 0.05                   # [s]
+    t_ech: 0.1                    # [s]
     com_height: 0.85              # [m]
     walk_start_time: 0.5          # [s] sim time at which the plan starts
     support_margin: 0.015         # [m] projection polygon = soles shrunk by this margin
@@ -28,10 +29,11 @@ zmp_admittance_controller:
     controller: extended          # lip | extended (model of the feedforward)
     k_f: 0.005                    # [1/kg]
     feedforward_gain: 1.0
+    zmp_filter_time: 0.03         # [s] first-order filter on the projected ZMP
     accel_limit: 15.0             # [m/s^2]
     com_height: 0.85              # [m]
-    double_support_time: 0.1      # [s] around each step switch (0 = pure single support)
-    touchdown_depth: 0.003        # [m] swing ends this far below ground; stops at touch-down
+    touchdown_depth: 0.02         # [m] max ground search below the expected ground
+    touchdown_speed: 0.05         # [m/s] ground search speed after the planned landing time
     swing_height: 0.05            # [m]
     walk_start_time: 0.5          # [s]
     dt: 0.001                     # [s]

@@ -4,6 +4,7 @@ plan:
   initial: {left: {x: 0.0, y: 0.1, yaw: 0.0}, right: {x: 0.0, y: -0.1, yaw: 0.0}}
   t_init: 0.8
   t_final: 1.5
+  double_support: 0.1
   steps:
     - {side: right, x: 0.3, y: -0.1, yaw: 0.0, duration: 0.6}
     - {side: left, x: 0.6, y: 0.1, yaw: 0.0, duration: 0.6}

@@ -6,6 +6,7 @@ plan:
   initial: {left: {x: 0.0, y: 0.1, yaw: 0.0}, right: {x: 0.0, y: -0.1, yaw: 0.0}}
   t_init: 0.8
   t_final: 1.5
+  double_support: 0.1
   steps:
     - {side: right, x: 0.1708, y: -0.0578, yaw: 0.2618, duration: 0.8}
     - {side: left, x: 0.2248, y: 0.2004, yaw: 0.5236, duration: 0.8}

@@ -10,12 +10,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cp_walking.contact import ContactState
 from cp_walking.cp_laws import extended_cp_law, lip_cp_law
 from cp_walking.cp_reference import CpReference, build_reference
-from cp_walking.contact import ContactState
 from cp_walking.footsteps import FootstepPlan
 from cp_walking.gait import STEP, GaitSchedule
-from cp_walking.lip import capture_point, omega as lip_omega
+from cp_walking.lip import capture_point
+from cp_walking.lip import omega as lip_omega
 from cp_walking.params import ParamSpec
 from cp_walking.state import CpCommand, EstimatedState
 from cp_walking.support_polygon import project_onto_polygon, support_polygon
@@ -71,20 +72,23 @@ class CpControllerStage:
         self.reference: CpReference = build_reference(plan, self.omega0,
                                                       preview=config.preview_steps)
         self.schedule = GaitSchedule(plan)
+        self.double_support = float(plan.double_support)
 
     def planned_support(self, contact: ContactState, tp: float) -> ContactState:
         """Feet that are in contact *and* planned to support at plan time ``tp`` [s].
 
-        During step i the swing foot of step i is left out even while it still touches the
-        ground (just after the switch, before lift-off) or already touches it again (just
-        before the next switch). The projection then puts the ZMP on the stance foot, which
-        unloads the swing foot before it lifts and lands it softly, as the paper's
-        single-support plan intends. Outside the steps all feet in contact support.
+        Both feet support during the double-support transfer around each step switch (and in
+        the initial and final phases); in single support only the stance foot does, even while
+        the swing foot still or already touches the ground. The projection then keeps the ZMP
+        on the stance foot, which unloads the swing foot before it lifts and lands it softly.
         """
         phase = self.schedule.phase_at(tp)
         if phase.kind != STEP or phase.step is None:
             return contact
-        if phase.step.swing_side == "left":
+        step, half = phase.step, 0.5 * self.double_support
+        if tp < step.t_start + half or tp > step.t_start + step.duration - half:
+            return contact  # double-support transfer
+        if step.swing_side == "left":
             return ContactState.RIGHT if contact.right else ContactState.NONE
         return ContactState.LEFT if contact.left else ContactState.NONE
 

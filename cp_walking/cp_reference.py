@@ -48,8 +48,11 @@ def _xy(p: FootPose) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class CpSegment:
-    """One constant-ZMP piece of the CP reference (eq. 9); arrays (2,) [m], times [s].
+    """One footprint unit of the CP reference; arrays (2,) [m], times [s].
 
+    The reference ZMP is ``zmp`` for ``t_transfer`` s (eq. 9), then moves linearly to
+    ``zmp_next`` during the remaining ``duration - t_transfer`` s (the double-support transfer;
+    absent in the paper's pure single-support plan, where ``t_transfer == duration``).
     stance: "double" (initial shift and final rest), "left" or "right"; step_index: 0-based
     index into ``plan.steps`` of the step executed in this segment, None for double support.
     nominal_zmp: the footprint centre q_i (q_0: equal to ``zmp``, it is virtual).
@@ -63,6 +66,8 @@ class CpSegment:
     stance: str
     step_index: int | None
     nominal_zmp: NDArray[np.float64]
+    zmp_next: NDArray[np.float64]
+    t_transfer: float
 
     @property
     def t_end(self) -> float:
@@ -75,6 +80,32 @@ class CpSegment:
         return float(np.linalg.norm(self.zmp - self.nominal_zmp))
 
 
+def _forward(xi0: NDArray[np.float64], p: NDArray[np.float64], p_next: NDArray[np.float64],
+             omega: float, t_const: float, t_ds: float, tau: float) -> NDArray[np.float64]:
+    """CP at local time ``tau`` of a unit: ZMP ``p`` for ``t_const``, then linear to ``p_next``.
+
+    Constant part, eq. (7)/(9): xi = p + e^{omega tau} (xi0 - p). Linear part (ZMP
+    p(s) = p + v s, v = (p_next - p) / t_ds): xi = p(s) + v/omega + e^{omega s} (xi_c - p - v/omega),
+    the solution of xi_dot = omega (xi - p(s)) from xi_c at s = 0.
+    """
+    if tau <= t_const or t_ds <= 0.0:
+        return p + math.exp(omega * tau) * (xi0 - p)
+    xi_c = p + math.exp(omega * t_const) * (xi0 - p)
+    s = tau - t_const
+    v_w = (p_next - p) / (t_ds * omega)
+    return p + (s * omega) * v_w + v_w + math.exp(omega * s) * (xi_c - p - v_w)
+
+
+def _backward(xi_end: NDArray[np.float64], q: NDArray[np.float64], q_next: NDArray[np.float64],
+              omega: float, t_const: float, t_ds: float) -> NDArray[np.float64]:
+    """Initial CP of a unit that ends at ``xi_end`` (inverse of :func:`_forward`)."""
+    xi = xi_end
+    if t_ds > 0.0:
+        v_w = (q_next - q) / (t_ds * omega)
+        xi = q + v_w + math.exp(-omega * t_ds) * (xi - q_next - v_w)
+    return q + (xi - q) * math.exp(-omega * t_const)
+
+
 class CpReference:
     """Precomputed piecewise CP reference; query with :meth:`xi_d`, :meth:`xi_target`."""
 
@@ -82,8 +113,6 @@ class CpReference:
         self.segments = segments
         self.omega = omega
         self._starts = [s.t_start for s in segments]
-        self._zmp = [s.zmp for s in segments]
-        self._delta = [s.xi_ini - s.zmp for s in segments]
         self.end_time = segments[-1].t_end
         self.rest_point = segments[-1].xi_eos
 
@@ -98,7 +127,9 @@ class CpReference:
 
     def xi_in_segment(self, i: int, tau: float) -> NDArray[np.float64]:
         """(9) of segment ``i`` at local time ``tau`` [s] (not clamped)."""
-        return self._zmp[i] + math.exp(self.omega * tau) * self._delta[i]
+        seg = self.segments[i]
+        return _forward(seg.xi_ini, seg.zmp, seg.zmp_next, self.omega, seg.t_transfer,
+                        seg.duration - seg.t_transfer, tau)
 
     def xi_d(self, t: float) -> NDArray[np.float64]:
         """Reference CP xi_d(t) [m] (eq. 9); xi_ini,0 before t = 0, rest point after the end."""
@@ -113,8 +144,13 @@ class CpReference:
         return self.xi_d(t + t_ech)
 
     def zmp_ref(self, t: float) -> NDArray[np.float64]:
-        """Reference ZMP p_i' [m] of the segment active at ``t``."""
-        return self._zmp[self.segment_index(t)].copy()
+        """Reference ZMP [m] at ``t``: p_i', or its linear transfer to the next footprint."""
+        seg = self.segments[self.segment_index(t)]
+        tau = t - seg.t_start
+        if tau <= seg.t_transfer or seg.duration <= seg.t_transfer:
+            return seg.zmp.copy()
+        frac = min((tau - seg.t_transfer) / (seg.duration - seg.t_transfer), 1.0)
+        return seg.zmp + frac * (seg.zmp_next - seg.zmp)
 
 
 def zmp_sequence(plan: FootstepPlan) -> tuple[list[NDArray[np.float64]], list[float], list[str]]:
@@ -134,23 +170,19 @@ def zmp_sequence(plan: FootstepPlan) -> tuple[list[NDArray[np.float64]], list[fl
 
 
 def _eos(q: list[NDArray[np.float64]], T: list[float], omega: float, i: int,
-         preview: int | None) -> NDArray[np.float64]:
-    """xi_eos of footprint i (0-based in q) by backward recursion from xi_ini,i+preview = q."""
+         preview: int | None, t_ds: float) -> NDArray[np.float64]:
+    """xi_eos of footprint i (0-based in q) by backward recursion from xi_ini,i+preview = q.
+
+    Unit j holds q[j] for T[j] - t_ds, then transfers linearly to q[j+1] during t_ds.
+    """
     rest = len(q) - 1
     if i >= rest:
         return q[rest]
     last = rest if preview is None else min(i + preview, rest)
     xi = q[last]
     for j in range(last - 1, i, -1):
-        xi = q[j] + (xi - q[j]) * math.exp(-omega * T[j])
+        xi = _backward(xi, q[j], q[j + 1], omega, T[j] - t_ds, t_ds)
     return xi
-
-
-def _corrected_zmp(xi_ini: NDArray[np.float64], xi_eos: NDArray[np.float64], omega: float,
-                   T: float) -> NDArray[np.float64]:
-    """ZMP p' with xi_eos = p' + e^{omega T}(xi_ini - p') (inverse of (4))."""
-    e = math.exp(omega * T)
-    return (xi_eos - e * xi_ini) / (1.0 - e)
 
 
 def build_reference(plan: FootstepPlan, omega: float, preview: int | None = 3) -> CpReference:
@@ -163,27 +195,43 @@ def build_reference(plan: FootstepPlan, omega: float, preview: int | None = 3) -
     if preview is not None and int(preview) < 1:
         raise ValueError(f"preview must be >= 1 or None, got {preview!r}")
     t_init = require_positive("t_init", plan.t_init)
+    d = float(plan.double_support)
     q, T, stance = zmp_sequence(plan)
-    for k, d in enumerate(T[:-1]):
-        require_positive(f"step {k} duration", d)
+    for k, dur in enumerate(T[:-1]):
+        require_positive(f"step {k} duration", dur)
+        if dur <= d:
+            raise ValueError(f"step {k} duration {dur} s must exceed double_support {d} s")
     require_positive("t_final", T[-1])
+    if not 0.0 <= d < 2.0 * min(t_init, T[-1]):
+        raise ValueError(f"double_support {d} s must be in [0, 2 min(t_init, t_final))")
     n = len(q) - 1  # number of steps; q[n] is the rest point
-
-    eos = [_eos(q, T, w, i, preview) for i in range(n + 1)]
-    xi_ini1 = q[0] + (eos[0] - q[0]) * math.exp(-w * T[0])
+    half = 0.5 * d
+    eos = [_eos(q, T, w, i, preview, d) for i in range(n + 1)]
+    # Initial unit: virtual ZMP q_0 for t_init - d/2, then transfer to q_1 during d, ending at
+    # xi_ini,1 (the recursion's start of footprint 1). Solve the affine map for q_0.
+    xi_ini1 = _backward(eos[0], q[0], q[1], w, T[0] - d, d)
     init = plan.initial_left, plan.initial_right
     xi0 = 0.5 * (_xy(init[0]) + _xy(init[1]))
-    p0 = _corrected_zmp(xi0, xi_ini1, w, t_init)
-    segs = [CpSegment(0.0, t_init, _frozen(p0), _frozen(xi0), _frozen(xi_ini1), "double", None,
-                      _frozen(p0))]
-    t, xi_ini = t_init, xi_ini1
+    zero = np.zeros(2)
+    t0c, t0 = t_init - half, t_init + half
+    alpha = _forward(zero, np.ones(2), zero, w, t0c, d, t0)  # effect of q_0 (same per axis)
+    beta = _forward(xi0, zero, q[0], w, t0c, d, t0)
+    p0 = (xi_ini1 - beta) / alpha
+    segs = [CpSegment(0.0, t0, _frozen(p0), _frozen(xi0), _frozen(xi_ini1), "double", None,
+                      _frozen(p0), _frozen(q[0]), t0c)]
+    t, xi_ini = t0, xi_ini1
     for i in range(n + 1):
-        if i == n:
-            zmp = q[n]
-        else:
-            zmp = _corrected_zmp(xi_ini, eos[i], w, T[i])
-        segs.append(CpSegment(t, T[i], _frozen(zmp), _frozen(xi_ini), _frozen(eos[i]),
-                              stance[i], i if i < n else None, _frozen(q[i])))
+        if i == n:  # rest: the CP stays at the midpoint of the final feet
+            dur = T[n] - half
+            segs.append(CpSegment(t, dur, _frozen(q[n]), _frozen(q[n]), _frozen(q[n]),
+                                  stance[n], None, _frozen(q[n]), _frozen(q[n]), dur))
+            break
+        # Continuity: start at the previous xi_eos and shift this unit's ZMP by delta so that
+        # it ends exactly at xi_eos,i (the horizon-shift correction p_i' - q_i).
+        nominal_end = _forward(xi_ini, q[i], q[i + 1], w, T[i] - d, d, T[i])
+        delta = (eos[i] - nominal_end) / (1.0 - math.exp(w * T[i]))
+        segs.append(CpSegment(t, T[i], _frozen(q[i] + delta), _frozen(xi_ini), _frozen(eos[i]),
+                              stance[i], i, _frozen(q[i]), _frozen(q[i + 1] + delta), T[i] - d))
         t += T[i]
         xi_ini = eos[i]
     return CpReference(tuple(segs), w)

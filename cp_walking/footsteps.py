@@ -48,6 +48,7 @@ SIDES = ("left", "right")
 _POSE_FIELDS = ("x", "y", "yaw")
 _STEP_FIELDS = ("side", "x", "y", "yaw", "duration")
 _PLAN_FIELDS = ("initial", "t_init", "t_final", "steps")
+_OPTIONAL_PLAN_FIELDS = ("double_support",)
 
 
 class PlanError(ValueError):
@@ -95,13 +96,18 @@ class Footstep:
 
 @dataclass(frozen=True)
 class FootstepPlan:
-    """Initial feet, steps, initial double support ``t_init`` [s], final rest ``t_final`` [s]."""
+    """Initial feet, steps, initial double support ``t_init`` [s], final rest ``t_final`` [s].
+
+    ``double_support`` [s]: length of the double-support transfer centred on every step
+    switch (0 = the paper's pure single-support plan, an instantaneous ZMP jump).
+    """
 
     initial_left: FootPose
     initial_right: FootPose
     steps: tuple[Footstep, ...]
     t_init: float
     t_final: float
+    double_support: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "steps", tuple(self.steps))
@@ -228,6 +234,11 @@ def validate_plan(plan: FootstepPlan, limits: ReachLimits = DEFAULT_LIMITS) -> F
                          ("x", "y", "yaw"))
         feet[step.side] = step.pose
         prev_side = step.side
+    ds = _check_number("plan", "double_support", plan.double_support)
+    shortest = min([s.duration for s in plan.steps] + [2.0 * plan.t_init, 2.0 * plan.t_final])
+    if ds < 0.0 or ds >= shortest:
+        raise _err("plan", "double_support", f"must be in [0, {shortest:g}) s (below every "
+                   f"step duration and twice t_init and t_final), got {ds!r}")
     return plan
 
 
@@ -263,6 +274,9 @@ def plan_from_dict(d: Any, limits: ReachLimits = DEFAULT_LIMITS) -> FootstepPlan
     """Parse ``{"plan": {...}}`` (format of the module docstring) and validate it."""
     _check_keys(None, d, ("plan",), "plan")
     p = d["plan"]
+    optional = {k: p[k] for k in _OPTIONAL_PLAN_FIELDS if isinstance(p, Mapping) and k in p}
+    if isinstance(p, Mapping):
+        p = {k: v for k, v in p.items() if k not in _OPTIONAL_PLAN_FIELDS}
     _check_keys("plan", p, _PLAN_FIELDS, "plan")
     _check_keys("initial", p["initial"], ("left", "right"), "initial")
     steps_raw = p["steps"] if p["steps"] is not None else []
@@ -274,6 +288,8 @@ def plan_from_dict(d: Any, limits: ReachLimits = DEFAULT_LIMITS) -> FootstepPlan
         steps=tuple(_step_from_dict(i, s) for i, s in enumerate(steps_raw)),
         t_init=_check_number("plan", "t_init", p["t_init"]),
         t_final=_check_number("plan", "t_final", p["t_final"]),
+        double_support=_check_number("plan", "double_support",
+                                     optional.get("double_support", 0.0)),
     )
     return validate_plan(plan, limits)
 
@@ -289,6 +305,7 @@ def plan_to_dict(plan: FootstepPlan) -> dict[str, Any]:
                     "right": _pose_to_dict(plan.initial_right)},
         "t_init": float(plan.t_init),
         "t_final": float(plan.t_final),
+        "double_support": float(plan.double_support),
         "steps": [{"side": s.side, "x": float(s.x), "y": float(s.y), "yaw": float(s.yaw),
                    "duration": float(s.duration)} for s in plan.steps],
     }}

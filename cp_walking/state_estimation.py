@@ -45,6 +45,8 @@ STATE_ESTIMATOR_PARAMS = (
               minimum=0.0, maximum=2000.0),
     ParamSpec("com_velocity_cutoff", "float", "low-pass cutoff of the CoM velocity [Hz]",
               minimum=0.1, maximum=500.0),
+    ParamSpec("multibody_cutoff", "float", "low-pass cutoff of the z-double-dot and "
+              "angular-momentum-rate estimates [Hz]", minimum=0.1, maximum=500.0),
     ParamSpec("compensate_sole_weight", "bool", "add the sole weight below each F/T sensor"),
     ParamSpec("dt", "float", "estimator period (sim step) [s]", minimum=1e-5, maximum=0.1),
 )
@@ -57,12 +59,19 @@ class EstimatorConfig:
     contact_on_threshold: float
     contact_off_threshold: float
     com_velocity_cutoff: float
+    multibody_cutoff: float
     compensate_sole_weight: bool
     dt: float
 
     @classmethod
     def from_params(cls, p: dict) -> EstimatorConfig:
         return cls(**{s.name: p[s.name] for s in STATE_ESTIMATOR_PARAMS})
+
+
+def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:
+    """Gain of a first-order low-pass y += alpha (u - y) with the given cutoff."""
+    tau = 1.0 / (2.0 * math.pi * cutoff_hz)
+    return dt / (dt + tau)
 
 
 def _yaw(rot: np.ndarray) -> float:
@@ -87,8 +96,10 @@ class StateEstimator:
         self._q = pin.neutral(robot.model)
         self._com_prev: np.ndarray | None = None
         self._vel = np.zeros(3)
-        tau = 1.0 / (2.0 * math.pi * config.com_velocity_cutoff)
-        self._alpha = config.dt / (config.dt + tau)
+        self._alpha = _lowpass_alpha(config.com_velocity_cutoff, config.dt)
+        self._alpha_mb = _lowpass_alpha(config.multibody_cutoff, config.dt)
+        self._z_ddot = 0.0
+        self._moments = np.zeros(2)
         # IMU mounting: rotation of the IMU site relative to the base (root joint) frame.
         frame = robot.model.frames[robot.imu_frame]
         self._r_imu_in_base = frame.placement.rotation.copy()
@@ -152,9 +163,13 @@ class StateEstimator:
         omega_t = math.sqrt(self.g / z)
         cp = com[:2] + self._vel[:2] / omega_t
         force = zmp.force
-        if zmp.valid:
-            z_ddot = float(force[2]) / self.robot.mass - self.g
-            moments = multibody_moment_terms(angular_momentum_rate(force, com, zmp.zmp))
+        if zmp.valid:  # paper, section III: z_ddot = F_z/m - g, L_dot from F and the ZMP
+            z_ddot_raw = float(force[2]) / self.robot.mass - self.g
+            moments_raw = multibody_moment_terms(angular_momentum_rate(force, com, zmp.zmp))
+            a = self._alpha_mb
+            self._z_ddot += a * (z_ddot_raw - self._z_ddot)
+            self._moments += a * (moments_raw - self._moments)
+            z_ddot, moments = self._z_ddot, self._moments.copy()
         else:
             z_ddot, moments = -self.g, np.zeros(2)
         state = EstimatedState(

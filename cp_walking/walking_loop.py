@@ -102,9 +102,6 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
     sole = (stages.robot.foot.length, stages.robot.foot.width)
     fallen = False
     q_cmd = q0[7:].copy()
-    q_prev = q_cmd
-    import os
-    LEAD = float(os.environ.get("LEAD", "0"))
     for tick in range(n_ticks):
         frame = read_sensor_frame(sim, stamp_to_seconds(tick * TICK_NS))
         state = stages.estimator.update(frame)
@@ -135,7 +132,6 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
         )
         if fallen:
             break  # the walk is over; the metrics report the fall
-        sim.step(q_cmd + LEAD * (q_cmd - q_prev) / dt)
-        q_prev = q_cmd
+        sim.step(q_cmd)
     metrics = walk_metrics(log, controller, len(plan.steps))
     return WalkResult(log, metrics, stages.whole_body.late_liftoffs)

@@ -36,15 +36,18 @@ WHOLE_BODY_PARAMS = (
               minimum=0.0, maximum=1.0),
     ParamSpec("feedforward_gain", "float", "gain of the model feedforward F_x,d/m "
               "(0 = the paper's pure (22))", minimum=0.0, maximum=2.0),
+    ParamSpec("zmp_filter_time", "float", "time constant of a first-order filter on the "
+              "projected ZMP before (21)-(22) [s]: the ZMP control bandwidth; it keeps the "
+              "commanded CoM acceleration from jumping, which stiff joints turn into foot "
+              "tilting", minimum=0.0, maximum=0.2),
     ParamSpec("accel_limit", "float", "bound on the commanded CoM acceleration [m/s^2]",
               minimum=0.1, maximum=100.0),
     ParamSpec("com_height", "float", "commanded CoM height above the ground [m]",
               minimum=0.3, maximum=2.0),
-    ParamSpec("double_support_time", "float", "double support around each step switch [s]: the "
-              "swing foot lifts half of it after the step starts and lands half of it before "
-              "the step ends (0 = the paper's pure single support)", minimum=0.0, maximum=0.5),
-    ParamSpec("touchdown_depth", "float", "the swing trajectory ends this far below the "
-              "ground; the foot stops at the sensed touch-down [m]", minimum=0.0, maximum=0.05),
+    ParamSpec("touchdown_depth", "float", "how far below the expected ground a swing foot that "
+              "has not touched down by its landing time searches [m]", minimum=0.0, maximum=0.05),
+    ParamSpec("touchdown_speed", "float", "vertical speed of the final approach and of the "
+              "ground search [m/s]", minimum=0.001, maximum=1.0),
     ParamSpec("swing_height", "float", "swing foot lift height [m]", minimum=0.0, maximum=0.3),
     ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
               minimum=0.0, maximum=60.0),
@@ -62,10 +65,11 @@ class WholeBodyConfig:
     controller: str
     k_f: float
     feedforward_gain: float
+    zmp_filter_time: float
     accel_limit: float
     com_height: float
-    double_support_time: float
     touchdown_depth: float
+    touchdown_speed: float
     swing_height: float
     walk_start_time: float
     dt: float
@@ -103,6 +107,9 @@ class WholeBodyStage:
         self.g = g
         self.mass = robot.mass
         self.schedule = GaitSchedule(plan)
+        # the swing foot lifts half the plan's double support after the switch, lands half
+        # of it before the next one
+        self.double_support = float(plan.double_support)
         # A loose IK tolerance makes the commands jitter by the tolerance from tick to tick,
         # which the stiff servos turn into vibration (measured: 1e-4 rad gave 13 mm of lateral
         # ZMP noise standing still, 1e-6 rad none).
@@ -112,6 +119,8 @@ class WholeBodyStage:
                                         mass=robot.mass, accel_limit=config.accel_limit)
         self._q = np.array(q_full_init, dtype=float)
         self._grounded: dict[str, np.ndarray] | None = None
+        self._zmp_alpha = config.dt / (config.dt + config.zmp_filter_time)
+        self._zmp_filtered = np.zeros(2)
         self._started = False
         self._lift: dict[int, tuple[float, np.ndarray]] = {}
         self._landed: set[int] = set()
@@ -123,9 +132,11 @@ class WholeBodyStage:
         A foot on the ground is commanded where it *is* (its estimated pose, latched when it
         touched down; the anchor foot at the estimator's anchor pose): with stiff joints, a
         target a millimetre off the real foot position would press the legs against each other
-        through the ground. A swing foot moves from its lift-off pose to the planned footprint,
-        ending ``touchdown_depth`` below the ground, and stops as soon as the F/T sensor
-        confirms the touch-down.
+        through the ground. A swing foot moves from its lift-off pose to the planned footprint
+        and approaches the ground at ``touchdown_speed``; if the F/T sensor has not confirmed
+        contact by the landing time it keeps descending at that speed (at most
+        ``touchdown_depth`` below the expected ground). It stops as soon as the touch-down is
+        confirmed.
         """
         anchor = "left" if state.anchor_left else "right"
         est = {"left": state.left_foot, "right": state.right_foot}
@@ -138,19 +149,18 @@ class WholeBodyStage:
             return poses["left"], poses["right"]
         step = phase.step
         side = step.swing_side
-        half_ds = 0.5 * self.config.double_support_time
+        half_ds = 0.5 * self.double_support
         if step.index in self._landed:
             return poses["left"], poses["right"]  # touched down: wait for the switch
         in_contact = state.contact.left if side == "left" else state.contact.right
         if step.index not in self._lift:
-            # Lift off once the swing foot is unloaded (the CP controller moves the ZMP onto
-            # the stance foot at the switch) and the stance foot carries the robot, or after
-            # half the double-support time at the latest.
-            unloaded = self._confirmed(state, side) and not in_contact
-            if not unloaded and tp < step.t_start + half_ds:
+            # Lift off at the end of the double-support transfer (the ZMP reference has moved
+            # onto the stance foot), once the F/T sensors confirm the stance foot carries load.
+            if tp < step.t_start + half_ds:  # double-support transfer still running
                 return poses["left"], poses["right"]
-            if not unloaded:
+            if not self._confirmed(state, side):  # never lift before the stance foot carries
                 self.late_liftoffs += 1
+                return poses["left"], poses["right"]
             self._lift[step.index] = (tp, est[side].copy())
         t_lift, start = self._lift[step.index]
         t_land = step.t_start + step.duration - half_ds
@@ -162,7 +172,13 @@ class WholeBodyStage:
         end = (step.swing_to.x, step.swing_to.y, step.swing_to.yaw)
         pos, yaw = swing_foot_pose((start[0], start[1], start[3]), end, s,
                                    self.config.swing_height)
-        z = start[2] * (1.0 - s) - self.config.touchdown_depth * s + pos[2]
+        # Final approach at touchdown_speed (a stiff position-controlled leg must not hit the
+        # ground fast: the ground height is only known to a few mm), continued as a ground
+        # search below the expected ground if the touch-down is late.
+        z = start[2] * (1.0 - s) + pos[2]
+        if s >= 0.5:  # descending half: never faster than touchdown_speed near the ground
+            approach = self.config.touchdown_speed * (t_land - tp)
+            z = max(z, approach, -self.config.touchdown_depth)
         poses[side] = np.array((pos[0], pos[1], z, yaw))
         return poses["left"], poses["right"]
 
@@ -176,6 +192,7 @@ class WholeBodyStage:
         c = self.config
         if not self._started:
             self.admittance.reset(state.com[:2], (0.0, 0.0))
+            self._zmp_filtered = np.array(cmd.zmp_projected, dtype=float)
             self._started = True
         if c.controller == LIP:
             fz = self.mass * self.g
@@ -185,10 +202,10 @@ class WholeBodyStage:
             fz = float(state.force[2])
             z = float(state.com[2])
             moment = state.moment_terms
-        import os
-        x_ff = self.admittance.state[0] if os.environ.get("FFCMD") else state.com[:2]
+        # first-order filter of the projected ZMP (see ``zmp_filter_time``)
+        self._zmp_filtered += self._zmp_alpha * (cmd.zmp_projected - self._zmp_filtered)
         x_d, v_d, _ = self.admittance.update(
-            state.zmp, cmd.zmp_projected, x_ff, z, fz, moment,
+            state.zmp, self._zmp_filtered, state.com[:2], z, fz, moment,
             in_contact=state.zmp_valid)
         tp = state.t - c.walk_start_time
         left, right = self._feet_targets(state, tp)

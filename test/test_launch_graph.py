@@ -49,9 +49,6 @@ def test_graph_ran_without_timeouts_and_tore_down_cleanly(runs: tuple) -> None:
     assert all(e.returncode == 0 for e in graph.exits), graph.exits
 
 
-@pytest.mark.xfail(reason="WAITS FOR THE WALK: the core walk still falls on the paper plan "
-                   "(run_walk too, see the equivalence test); this must pass once it walks",
-                   strict=False)
 def test_graph_walks_the_paper_plan(runs: tuple) -> None:
     _, graph = runs
     m = graph.metrics

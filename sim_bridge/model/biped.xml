@@ -15,8 +15,14 @@
   sole body *_sole); *_sole_site is the centre of the sole's bottom face (the kinematic foot frame).
   Inertias are given explicitly (inertial elements) so MuJoCo and pinocchio use identical values;
   geoms only serve collision and display.
-  Actuators: stiff position servos kp=1e5 Nm/rad, kv=300 Nm s/rad (velocity lag kv/kp = 3 ms),
+  Actuators: stiff position servos kp=1e5 Nm/rad, kv=1000 Nm s/rad (velocity lag kv/kp = 10 ms),
   |tau| <= 400 Nm, ctrlrange = joint range; joint armature 0.2 kg m^2, damping 2 Nm s/rad.
+  kv: with kv=300 the whole robot rocks on the stance ankle at about 9 Hz with a damping ratio
+  of 0.08, and the CP loop drives that mode (measured: lateral ZMP std 7.6 mm standing on one
+  foot under the CP law, T_ech = 0.1 s); kv=1000 damps it (0.4 mm).
+  Contact: solref="0.002 2" (stiff, over-damped sole/floor contact). The default-like
+  "0.01 1" lets the foot rock on the floor at about 2 Hz, lightly damped (ZMP std 0.78 mm
+  vs 0.02 mm standing on one foot with constant commands).
   Collision: floor contype=1 conaffinity=1; robot geoms contype=0 conaffinity=1, so every robot
   geom touches the floor but no two robot geoms collide with each other.
 -->
@@ -26,9 +32,9 @@
 
   <default>
     <joint type="hinge" armature="0.2" damping="2.0"/>
-    <position kp="100000" kv="300" forcerange="-400 400"/>
+    <position kp="100000" kv="1000" forcerange="-400 400"/>
     <geom contype="0" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"
-          solref="0.01 1" solimp="0.95 0.99 0.001" rgba="0.7 0.7 0.75 1"/>
+          solref="0.002 2" solimp="0.95 0.99 0.001" rgba="0.7 0.7 0.75 1"/>
     <default class="sole">
       <geom type="box" size="0.10 0.05 0.01" rgba="0.2 0.2 0.2 1"/>
     </default>
