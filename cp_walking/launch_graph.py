@@ -210,16 +210,21 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                duration: float | None = None, params_file: str | Path = DEFAULT_PARAMS_FILE,
                metrics_out: str | Path | None = None, record: str | None = None,
                use_sim_time: bool = True, domain_id: int | None = None,
-               progress: bool = True, stall_timeout: float = 20.0) -> LaunchResult:
+               progress: bool = True, stall_timeout: float = 20.0,
+               record_overwrite: bool = False) -> LaunchResult:
     """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage,
     3 a node died / the graph stalled, 130 interrupted."""
     def say(msg: str) -> None:
         if progress:
             print(f"[launch] {msg}", file=sys.stderr, flush=True)
 
-    if record is not None:
-        return LaunchResult(2, message="--record is not implemented yet (MCAP issue): the "
-                            "recorder node will be started here as a sixth process")
+    if record is not None:  # the recording hook (cp_walking.bags.launch_record)
+        from cp_walking.bags.launch_record import check_output
+
+        try:
+            check_output(record, record_overwrite)
+        except FileExistsError as exc:
+            return LaunchResult(2, message=str(exc))
     params_file = Path(params_file)
     plan = load_plan(plan_path)
     cp_sec = _section(params_file, "cp_controller")
@@ -241,15 +246,27 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         "sim_bridge": {"mode": mode, "stats_file": str(stats_file), "min_observers": "1",
                        "initial_com_height": repr(float(wb_sec.get("com_height", 0.85)))},
     }
+    rec = None
+    if record is not None:
+        from cp_walking.bags.launch_record import LaunchRecording
+
+        rec = LaunchRecording(Path(record), tmp, record_overwrite, {
+            "plan": Path(plan_path).read_text(), "plan_file": str(plan_path),
+            "controller": controller, "walk_start_time": walk_start, "mode": mode,
+            "ticks": n, "params": params_file.read_text()})
+        overrides["sim_bridge"]["min_observers"] = "2"  # the launcher and the recorder
     obs = _Observer(domain_id, n)
     result = LaunchResult(0)
     cpu0: dict[str, tuple[int, float]] = {}
     t_start = time.monotonic()
     try:
-        with ProcessGroup(env=env) as group:
+        with ProcessGroup(env=env) as rec_group, ProcessGroup(env=env) as group:
+            if rec is not None:
+                rec.start(rec_group, obs.node)
+                say(f"recorder started, recording to {record}")
             for name in NODES:
-                cmd = node_command(executable(name), params_file,
-                                   {"use_sim_time": sim, **overrides[name]})
+                exe = executable(name) if rec is None else rec.wrap(name, MODULES[name])
+                cmd = node_command(exe, params_file, {"use_sim_time": sim, **overrides[name]})
                 proc = group.start(name, cmd)
                 say(f"started {name} (pid {proc.pid})")
             say(f"ROS_DOMAIN_ID={domain_id}; waiting for the graph to connect "
@@ -289,6 +306,10 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             cpu = {nm: 100.0 * (_cpu_ticks(p.pid) - cpu0[nm][0]) / hz / (now - cpu0[nm][1])
                    for nm, p in group.procs.items() if nm in cpu0 and now > cpu0[nm][1]}
             result.exits = group.shutdown()
+            if rec is not None:
+                result.exits += rec_group.shutdown(timeout=10.0)
+    except RuntimeError as exc:  # the recorder did not start
+        result.code, result.message = 3, str(exc)
     finally:
         obs.close()
     wall = time.monotonic() - t_start
@@ -311,8 +332,18 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     stats = json.loads(stats_file.read_text()) if stats_file.exists() else {}
     m.update({"mode": mode, "wall_time_s": wall, "cpu_percent": cpu, "sim_bridge": stats,
               "real_time_factor": stats.get("real_time_factor", float("nan"))})
+    if rec is not None:
+        m["recording"] = rec.finish(list(NODES))
     result.metrics = m
     result.code = 1 if m["fell"] else 0
+    if rec is not None:
+        r = m["recording"]
+        say(f"recorded {r['recorded_total']} of {r['published_total']} published messages to "
+            f"{record}: {r['lost_total']} lost")
+        if r["error"] or r["recorder_exit_code"]:
+            result.code = 3
+            result.message = f"recording failed: {r['error'] or r['recorder_exit_code']}"
+            say(f"ERROR: {result.message}")
     say(f"done: {m['duration_s']:.2f} s simulated, fell={m['fell']}, steps "
         f"{m['steps_completed']}/{n_steps}, lockstep timeouts {stats.get('timeouts')}, "
         f"bridge RTF {m['real_time_factor']:.2f}")
@@ -328,7 +359,8 @@ def cmd_launch(args: object) -> int:
 
     try:
         res = run_launch(args.plan, args.controller, args.mode, args.duration,  # type: ignore[attr-defined]
-                         args.params, args.metrics, args.record)  # type: ignore[attr-defined]
+                         args.params, args.metrics, args.record,  # type: ignore[attr-defined]
+                         record_overwrite=args.overwrite)  # type: ignore[attr-defined]
     except (PlanError, OSError) as exc:
         print(f"cp-walking launch: {exc}", file=sys.stderr)
         return 2
@@ -345,6 +377,8 @@ def add_parser(sub: object, default_plan: str, default_params: str) -> None:
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--duration", type=float, help="sim seconds (default: plan + 0.5 s)")
     p.add_argument("--params", default=default_params, help="parameters YAML")
-    p.add_argument("--record", metavar="BAG_DIR", help="record an MCAP bag (not yet)")
+    p.add_argument("--record", metavar="BAG_DIR", help="record every graph topic into an "
+                   "MCAP bag (rosbag2 folder)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing BAG_DIR")
     p.add_argument("--metrics", help="write the metrics JSON here")
     p.set_defaults(func=cmd_launch)

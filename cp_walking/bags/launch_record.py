@@ -1,0 +1,105 @@
+"""``cp-walking launch --record BAG_DIR``: the recorder as a sixth process, plus the count check.
+
+The recorder starts first, in its own process group, and the graph nodes only once the
+launcher sees the recorder's subscriptions on every graph topic; the sim bridge then waits for
+two ground-truth observers (launcher + recorder) before tick 0. The graph is stopped before the
+recorder, which drains DDS and closes the bag. Each graph node runs under
+:mod:`cp_walking.bags.pubcount`, so the published count per topic is known exactly and
+compared with the recorded one (``lost`` must be 0).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from cp_walking.bags.topics import GRAPH_TOPICS
+from cp_walking.bags.writer import BagExistsError
+from cp_walking.launcher import ProcessGroup, node_command
+
+
+def recorder_executable() -> list[str]:
+    """The ``recorder`` console script next to this interpreter, else ``python -m``."""
+    exe = Path(sys.executable).parent / "recorder"
+    return [str(exe)] if exe.exists() else [sys.executable, "-m",
+                                            "cp_walking.bags.recorder_node"]
+
+
+def check_output(bag_dir: str | Path, overwrite: bool) -> None:
+    """BagExistsError early (before any process starts) if the folder exists."""
+    if Path(bag_dir).exists() and not overwrite:
+        raise BagExistsError(f"bag folder {bag_dir} already exists (use --overwrite to "
+                             "replace it)")
+
+
+@dataclass
+class LaunchRecording:
+    """State of one recorded launch: files in ``tmp``, the recorder process group."""
+
+    bag_dir: Path
+    tmp: Path
+    overwrite: bool = False
+    run_info: dict = field(default_factory=dict)
+    group: ProcessGroup | None = None
+
+    @property
+    def stats_file(self) -> Path:
+        return self.tmp / "recorder_stats.json"
+
+    def counts_file(self, node: str) -> Path:
+        return self.tmp / f"published_{node}.json"
+
+    def wrap(self, node: str, module: str) -> list[str]:
+        """Command of graph node ``node`` with its publications counted."""
+        return [sys.executable, "-m", "cp_walking.bags.pubcount", str(self.counts_file(node)),
+                module]
+
+    def start(self, group: ProcessGroup, graph_node: object, timeout: float = 30.0) -> None:
+        """Start the recorder in ``group``; return once ``graph_node`` (an rclpy node) sees
+        its subscriptions on every graph topic. RuntimeError on timeout or early exit."""
+        self.group = group
+        info_file = self.tmp / "run_info.json"
+        info_file.write_text(json.dumps(self.run_info))
+        params = {"output": str(self.bag_dir), "overwrite": str(self.overwrite).lower(),
+                  "topics": "[" + ",".join(f"'{t}'" for t in GRAPH_TOPICS) + "]",
+                  "stats_file": str(self.stats_file),
+                  "run_info": f"file:{info_file}"}
+        proc = group.start("recorder", node_command(recorder_executable(), None, params))
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if proc.poll() is not None:
+                raise RuntimeError(f"recorder exited with code {proc.returncode} before the "
+                                   "walk")
+            ready = all(any(i.node_name == "recorder" for i in
+                            graph_node.get_subscriptions_info_by_topic(t))  # type: ignore[attr-defined]
+                        for t in GRAPH_TOPICS)
+            if ready:
+                return
+            time.sleep(0.05)
+        raise RuntimeError(f"recorder did not subscribe to the graph topics within {timeout} s")
+
+    def finish(self, nodes: list[str]) -> dict:
+        """After both groups shut down: recorded vs published per topic (+ totals, error)."""
+        stats = json.loads(self.stats_file.read_text()) if self.stats_file.exists() else {}
+        published: dict[str, int] = {}
+        for node in nodes:
+            f = self.counts_file(node)
+            for topic, n in (json.loads(f.read_text()) if f.exists() else {}).items():
+                published[topic] = published.get(topic, 0) + n
+        recorded = stats.get("recorded", {})
+        rec_code = None
+        if self.group is not None:
+            exits = {e.name: e.returncode for e in self.group.poll()}
+            rec_code = exits.get("recorder")
+        per_topic = {t: {"published": published.get(t, 0), "recorded": recorded.get(t, 0),
+                         "lost": published.get(t, 0) - recorded.get(t, 0)}
+                     for t in GRAPH_TOPICS}
+        return {"bag": str(self.bag_dir), "topics": per_topic,
+                "published_total": sum(v["published"] for v in per_topic.values()),
+                "recorded_total": sum(v["recorded"] for v in per_topic.values()),
+                "lost_total": sum(v["lost"] for v in per_topic.values()),
+                "recorder_exit_code": rec_code, "error": stats.get("error"),
+                "max_backlog": stats.get("max_backlog")}

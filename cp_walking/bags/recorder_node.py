@@ -1,0 +1,200 @@
+"""``recorder`` node: records topics of the running graph into an MCAP bag, at full rate.
+
+``ros2 run cp_walking recorder --ros-args -p output:=BAG_DIR [-p topics:="['/a','/b']"]``.
+An empty ``topics`` (the default) records every topic it discovers (rclpy's ``/rosout`` and
+``/parameter_events`` excepted), re-checking every ``discovery_period`` s.
+
+Off the hot path: it is its own process; subscriptions are RELIABLE, KEEP_LAST ``qos_depth``
+(default 1000, i.e. 1 s of 1 kHz data) and take the CDR bytes undecoded (``raw=True``); the
+callback only appends ``(channel, receive time, bytes)`` to a deque that a background thread
+writes (:class:`cp_walking.bags.writer.ThreadedBagWriter`). Durability: see
+:mod:`cp_walking.bags.writer`. SIGINT/SIGTERM drain what DDS still holds (at most
+``drain_timeout`` s), close the bag and exit 0; an existing ``output`` exits 2 unless
+``overwrite``; a write error (disk full) closes the bag up to the last whole chunk and exits 1.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from cp_walking.bags.topics import (
+    GRAPH_TOPICS,
+    HIDDEN_TOPICS,
+    TRANSIENT_TOPICS,
+    UnknownTypeError,
+    msg_class,
+    schema_of,
+)
+from cp_walking.bags.writer import BagExistsError, BagWriter, ThreadedBagWriter
+from cp_walking.nodes.ros_common import (
+    LeanLoop,
+    LoopNode,
+    ParameterError,
+    ParamSpec,
+    declare_parameters,
+    run_node,
+)
+
+RECORDER_PARAMS = (
+    ParamSpec("output", str, "bag folder to create (rosbag2 layout, MCAP storage)"),
+    ParamSpec("topics", list[str], "topics to record; empty = all discovered topics",
+              default=[""]),
+    ParamSpec("overwrite", bool, "replace an existing bag folder", default=False),
+    ParamSpec("chunk_size", int, "MCAP chunk size [bytes]", default=1 << 20, min=1024,
+              max=1 << 28),
+    ParamSpec("flush_period", float, "close the open chunk at least this often [s]: the most "
+              "a SIGKILL can lose", default=0.5, min=0.01, max=60.0),
+    ParamSpec("compression", str, "chunk compression", default="none",
+              choices=("none", "zstd", "lz4")),
+    ParamSpec("qos_depth", int, "KEEP_LAST depth of every subscription", default=1000, min=1,
+              max=100000),
+    ParamSpec("discovery_period", float, "topic discovery period [s]", default=0.5, min=0.05,
+              max=60.0),
+    ParamSpec("drain_timeout", float, "after a stop request, keep taking messages until none "
+              "came for 0.2 s or this many s passed [s]", default=2.0, min=0.0, max=60.0),
+    ParamSpec("run_info", str, "JSON object stored as MCAP metadata 'cp_walking' (plan, "
+              "controller, parameters of the run); 'file:PATH' reads it from PATH", default=""),
+    ParamSpec("stats_file", str, "write the per-topic recorded counts as JSON here at exit",
+              default=""),
+)
+
+
+def _qos(depth: int, transient: bool, reliable: bool = True) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
+                      else DurabilityPolicy.VOLATILE)
+
+
+class RecorderNode(LoopNode):
+    """Raw subscriptions feeding a :class:`ThreadedBagWriter`."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        p = self.params = declare_parameters(self, RECORDER_PARAMS)
+        self.wanted = [t for t in p["topics"] if t]
+        try:
+            text = p["run_info"]
+            if text.startswith("file:"):
+                text = Path(text[5:]).read_text()
+            run_info = json.loads(text) if text else {}
+            if not isinstance(run_info, dict):
+                raise ValueError("not a JSON object")
+        except (ValueError, OSError) as exc:
+            raise ParameterError(f"node 'recorder': parameter 'run_info': {exc}") from None
+        try:
+            writer = BagWriter(p["output"], overwrite=p["overwrite"],
+                               chunk_size=p["chunk_size"], compression=p["compression"],
+                               run_info=run_info)
+        except (BagExistsError, OSError) as exc:
+            raise ParameterError(f"node 'recorder': {exc}") from None
+        self.error: str | None = None
+        self.bag = ThreadedBagWriter(writer, p["flush_period"], self._on_write_error)
+        self.subscribed: dict[str, int] = {}
+        self.received: dict[str, int] = {}
+        self.lean = LeanLoop(self, timeout_sec=0.05)
+        for topic in self.wanted:  # known types: subscribe now, before the graph starts
+            if topic in GRAPH_TOPICS:
+                self._subscribe(topic, GRAPH_TOPICS[topic], topic in TRANSIENT_TOPICS, True)
+        self._discover()
+        self.get_logger().info(f"recording to {p['output']}: "
+                               f"{', '.join(self.wanted) if self.wanted else 'all topics'}")
+
+    def _on_write_error(self, msg: str) -> None:
+        self.error = msg
+        self.request_stop()
+
+    def _subscribe(self, topic: str, msgtype: str, transient: bool, reliable: bool) -> None:
+        try:
+            cls = msg_class(msgtype)
+            schema_of(msgtype)
+        except UnknownTypeError as exc:
+            self.get_logger().error(f"{topic} not recorded: {exc}")
+            self.subscribed[topic] = -1
+            return
+        cid = self.bag.add_topic(topic, msgtype)
+        self.subscribed[topic] = cid
+        self.received[topic] = 0
+        put, now, received = self.bag.put, time.time_ns, self.received
+
+        def cb(data: bytes) -> None:
+            received[topic] += 1
+            put(cid, now(), data)
+
+        self.create_subscription(cls, topic, cb, _qos(self.params["qos_depth"], transient,
+                                                      reliable), raw=True)
+        self.lean.rebuild()
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscribed:
+                continue
+            if self.wanted and topic not in self.wanted:
+                continue
+            if not self.wanted and topic in HIDDEN_TOPICS:
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue
+            if len(types) != 1:
+                self.get_logger().error(f"{topic} not recorded: several types {types}")
+                self.subscribed[topic] = -1
+                continue
+            transient = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                            for i in pubs)
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                           for i in pubs)
+            self._subscribe(topic, types[0], transient, reliable)
+
+    def run(self) -> None:
+        period = self.params["discovery_period"]
+        next_discovery = time.monotonic() + period
+        while not self.stop_requested and self.context.ok():
+            self.lean.spin_once()
+            if time.monotonic() >= next_discovery:
+                self._discover()
+                next_discovery = time.monotonic() + period
+        self._drain()
+        self._close()
+
+    def _drain(self) -> None:
+        if self.error is not None or not self.context.ok():
+            return
+        end = time.monotonic() + self.params["drain_timeout"]
+        quiet_since = time.monotonic()
+        while time.monotonic() < end and time.monotonic() - quiet_since < 0.2:
+            if self.lean.spin_once(20_000_000):
+                quiet_since = time.monotonic()
+
+    def _close(self) -> None:
+        log = self.get_logger()
+        try:
+            counts = {t.topic: t.count for t in self.bag.close() if t.topic}
+        except OSError as exc:
+            self.error = self.error or str(exc)
+            counts = {t.topic: t.count for t in self.bag.writer.topics if t.topic}
+        stats = {"output": self.params["output"], "recorded": counts,
+                 "received": dict(self.received), "dropped": self.bag.dropped,
+                 "max_backlog": self.bag.max_backlog, "error": self.error}
+        if self.params["stats_file"]:
+            Path(self.params["stats_file"]).write_text(json.dumps(stats, indent=2) + "\n")
+        if self.error is not None:
+            log.error(f"recording failed: {self.error}")
+            print(f"[recorder] ERROR: {self.error}", file=sys.stderr, flush=True)
+            raise SystemExit(1)
+        log.info(f"bag closed: {sum(counts.values())} messages on {len(counts)} topics")
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run cp_walking recorder --ros-args -p output:=BAG_DIR``."""
+    run_node(RecorderNode, args)
+
+
+if __name__ == "__main__":
+    main()
