@@ -18,7 +18,7 @@ state_estimator:
 cp_controller:
   ros__parameters:
     controller: extended          # lip | extended
-    t_ech: 0.1                    # [s]
+    t_ech: 0.15                   # [s] (0.1 tracks the paper plan closer, but only 0.15 walks the 30 cm plan)
     com_height: 0.85              # [m]
     walk_start_time: 0.5          # [s] sim time at which the plan starts
     support_margin: 0.015         # [m] projection polygon = soles shrunk by this margin

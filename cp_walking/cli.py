@@ -21,6 +21,8 @@ TABLE_KEYS = (
     ("max|e_x| mm", "cp_error_max_abs_x_mm"), ("max|e_y| mm", "cp_error_max_abs_y_mm"),
     ("mean|e_x| true", "cp_error_mean_abs_x_mm_true"),
     ("ZMP in SP", "zmp_in_support_fraction"), ("projected", "zmp_projected_fraction"),
+    ("|p-p_p| x mm", "zmp_tracking_error_mean_abs_x_mm"),
+    ("|p-p_p| y mm", "zmp_tracking_error_mean_abs_y_mm"),
 )
 
 

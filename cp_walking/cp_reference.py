@@ -85,7 +85,8 @@ def _forward(xi0: NDArray[np.float64], p: NDArray[np.float64], p_next: NDArray[n
     """CP at local time ``tau`` of a unit: ZMP ``p`` for ``t_const``, then linear to ``p_next``.
 
     Constant part, eq. (7)/(9): xi = p + e^{omega tau} (xi0 - p). Linear part (ZMP
-    p(s) = p + v s, v = (p_next - p) / t_ds): xi = p(s) + v/omega + e^{omega s} (xi_c - p - v/omega),
+    p(s) = p + v s, v = (p_next - p) / t_ds):
+    xi = p(s) + v/omega + e^{omega s} (xi_c - p - v/omega),
     the solution of xi_dot = omega (xi - p(s)) from xi_c at s = 0.
     """
     if tau <= t_const or t_ds <= 0.0:

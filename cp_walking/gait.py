@@ -2,7 +2,8 @@
 
 The paper plans single-support phases only (section II-B): step ``i`` swings one foot for the
 step's duration while the other foot is stance, and the next step starts at the touch-down instant.
-Before the first step a double-support phase of ``t_init`` shifts the CP onto the first stance foot;
+Before the first step a double-support phase of ``t_init`` shifts the CP onto the first stance
+foot;
 after the last step the robot rests in double support (``t_final``, then forever).
 Times are relative to the start of the plan (s).
 """

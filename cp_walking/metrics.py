@@ -18,6 +18,7 @@ METRIC_KEYS = (
     "cp_error_max_abs_x_mm_true", "cp_error_max_abs_y_mm_true",
     "com_estimation_error_max_mm", "com_estimation_error_mean_mm",
     "zmp_in_support_fraction", "zmp_desired_in_support_fraction", "zmp_projected_fraction",
+    "zmp_tracking_error_mean_abs_x_mm", "zmp_tracking_error_mean_abs_y_mm",
     "ik_unreachable_ticks", "duration_s",
 )
 
@@ -66,6 +67,10 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
     err_true = log.column("cp_true")[w] - log.column("xi_d")[w]
     com_err = np.linalg.norm(log.column("com")[w] - log.column("com_true")[w], axis=1)
     t = log.column("t")
+    # how far the measured ZMP lies from the projected desired ZMP (multi-body effects)
+    valid = w & (log.column("zmp_valid") > 0.5)
+    zmp_err = np.abs(log.column("zmp")[valid] - log.column("zmp_projected")[valid])
+    zmp_err_mean = zmp_err.mean(axis=0) if len(zmp_err) else np.full(2, np.nan)
     return {
         "controller": controller,
         "fell": bool(np.any(log.column("fallen") > 0.5)),
@@ -85,6 +90,8 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
         "zmp_desired_in_support_fraction":
             float(np.mean(log.column("zmp_desired_in_support")[w] > 0.5)),
         "zmp_projected_fraction": float(np.mean(log.column("projected")[w] > 0.5)),
+        "zmp_tracking_error_mean_abs_x_mm": 1e3 * float(zmp_err_mean[0]),
+        "zmp_tracking_error_mean_abs_y_mm": 1e3 * float(zmp_err_mean[1]),
         "ik_unreachable_ticks": int(np.sum(log.column("ik_ok") < 0.5)),
         "duration_s": float(t[-1] - t[0]) if log.n > 1 else 0.0,
     }

@@ -34,9 +34,10 @@ def plot_cp_tracking(logs: dict[str, WalkLog], path: str | Path, title: str = ""
             ref_drawn = True
         axes[0].plot(t, cp[:, 0], color=color, lw=1.0, label=f"CP measured ({name})")
         axes[1].plot(t, cp[:, 1], color=color, lw=1.0, label=f"CP measured ({name})")
-        axes[2].plot(t, 1e3 * (cp[:, 0] - xi_d[:, 0]), color=color, lw=1.0,
-                     label=f"{name}: mean |e_x| = "
-                           f"{1e3 * np.mean(np.abs(cp[:, 0] - xi_d[:, 0])):.2f} mm")
+        window = log.column("in_window") > 0.5  # the metrics' averaging window (the walk)
+        err_x = 1e3 * (cp[:, 0] - xi_d[:, 0])
+        axes[2].plot(t, err_x, color=color, lw=1.0,
+                     label=f"{name}: mean |e_x| = {np.mean(np.abs(err_x[window])):.2f} mm")
     axes[0].set_ylabel("x [m]")
     axes[1].set_ylabel("y [m]")
     axes[2].set_ylabel("CP error x [mm]")

@@ -46,7 +46,8 @@ class EstimatedState:
     (eq. 2); zmp [m] measured ZMP on the ground (2); force [N] total ground reaction (world);
     z_ddot [m/s^2] = F_z/m - g; moment_terms [N m] the multi-body terms of (13) per horizontal
     axis (see :func:`cp_walking.lip.multibody_moment_terms`); contact: feet in contact;
-    left_foot/right_foot: estimated sole poses (x [m], y [m], z [m], yaw [rad]); anchor_left: 1.0 when
+    left_foot/right_foot: estimated sole poses (x [m], y [m], z [m], yaw [rad]);
+    anchor_left: 1.0 when
     the kinematic chain is anchored at the left foot.
     """
 
@@ -104,7 +105,8 @@ class EstimatedState:
             cp=a[s["cp"]].copy(), omega=float(a[s["omega"]][0]), zmp=a[s["zmp"]].copy(),
             zmp_valid=bool(a[s["zmp_valid"]][0] > 0.5), force=a[s["force"]].copy(),
             z_ddot=float(a[s["z_ddot"]][0]), moment_terms=a[s["moment_terms"]].copy(),
-            contact=_CONTACT_FROM_CODE[int(round(a[s["contact"]][0]))], left_foot=a[s["left_foot"]].copy(),
+            contact=_CONTACT_FROM_CODE[int(round(a[s["contact"]][0]))],
+            left_foot=a[s["left_foot"]].copy(),
             right_foot=a[s["right_foot"]].copy(), anchor_left=bool(a[s["anchor_left"]][0] > 0.5),
         )
 

@@ -20,7 +20,12 @@ from cp_walking.metrics import WalkLog, walk_metrics
 from cp_walking.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.robot_model import RobotModel, pin_q
 from cp_walking.sensors import TICK_NS, stamp_to_seconds
-from cp_walking.state_estimation import STATE_ESTIMATOR_PARAMS, EstimatorConfig, StateEstimator
+from cp_walking.state_estimation import (
+    STATE_ESTIMATOR_PARAMS,
+    EstimationError,
+    EstimatorConfig,
+    StateEstimator,
+)
 from cp_walking.support_polygon import point_in_polygon, support_polygon
 from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS, WholeBodyConfig, WholeBodyStage
 
@@ -40,9 +45,10 @@ class Stages:
 
 def initial_configuration(robot: RobotModel, plan: FootstepPlan,
                           com_height: float) -> np.ndarray:
-    """Full pinocchio q of the robot standing on the plan's initial feet, CoM above their middle."""
-    guess_joints = standing_configuration(robot, com_height,
-                                          feet_y=abs(plan.initial_left.y - plan.initial_right.y) / 2)
+    """Full pinocchio q of the robot standing on the plan's initial feet, CoM above their
+    middle."""
+    half_width = abs(plan.initial_left.y - plan.initial_right.y) / 2
+    guess_joints = standing_configuration(robot, com_height, feet_y=half_width)
     lf, rf = plan.initial_left, plan.initial_right
     mid = np.array(((lf.x + rf.x) / 2, (lf.y + rf.y) / 2, com_height))
     q0 = pin_q(np.array((mid[0], mid[1], com_height)), np.array((1.0, 0.0, 0.0, 0.0)),
@@ -104,7 +110,13 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
     q_cmd = q0[7:].copy()
     for tick in range(n_ticks):
         frame = read_sensor_frame(sim, stamp_to_seconds(tick * TICK_NS))
-        state = stages.estimator.update(frame)
+        try:
+            state = stages.estimator.update(frame)
+        except EstimationError:  # the robot lies on the floor: the walk is over
+            if log.n == 0:
+                raise
+            log.data["fallen"][log.n - 1] = 1.0
+            break
         cmd = stages.cp.update(state)
         wb = stages.whole_body.update(state, cmd)
         q_cmd = wb.joints

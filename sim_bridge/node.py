@@ -2,7 +2,8 @@
 
 Publishes per tick ``k`` (stamp ``k * TICK_NS`` ns): ``/clock``, ``/joint_states``,
 ``/imu_sensor_broadcaster/imu``, ``/left_foot_ft/wrench``, ``/right_foot_ft/wrench`` and the
-ground truth ``/sim/ground_truth`` (evaluation only); takes ``/joint_position_controller/commands``.
+ground truth ``/sim/ground_truth`` (evaluation only); takes
+``/joint_position_controller/commands``.
 
 Modes: ``lockstep`` (default, deterministic) steps when the command answering tick ``k``
 (``layout.dim[0].label == "tick=k"``) arrived, or after ``command_timeout`` wall seconds

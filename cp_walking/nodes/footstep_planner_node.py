@@ -1,4 +1,6 @@
-"""``footstep_planner`` node: publishes the footstep plan, latched, on ``/cp_walking/footstep_plan``.
+"""``footstep_planner`` node: publishes the footstep plan, latched.
+
+Topic: ``/cp_walking/footstep_plan``.
 
 The plan travels as ``std_msgs/String`` holding the plan YAML (format of
 ``cp_walking.footsteps``): lossless, validated again by every receiver, and it carries the

@@ -140,14 +140,17 @@ def frame_from_msgs(js: JointState, imu: Imu, left: WrenchStamped, right: Wrench
 
 
 def joint_order(names: Sequence[str], expected: Sequence[str]) -> np.ndarray:
-    """Index array ``idx`` with ``names[idx[i]] == expected[i]``; ValueError if not a permutation."""
+    """Index array ``idx`` with ``names[idx[i]] == expected[i]``.
+
+    ValueError if ``names`` is not a permutation of ``expected``.
+    """
     names = list(names)
     if sorted(names) != sorted(expected) or len(set(names)) != len(names):
         raise ValueError(f"joint names {names} are not a permutation of {list(expected)}")
     return np.array([names.index(n) for n in expected])
 
 
-# --- joint command --------------------------------------------------------------------------------
+# --- joint command ------------------------------------------------------------
 
 def command_msg(msg: Float64MultiArray, tick: int, q: np.ndarray) -> Float64MultiArray:
     """Fill the joint position command [rad] answering tick ``tick`` (label ``tick=<k>``)."""

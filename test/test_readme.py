@@ -1,0 +1,39 @@
+"""The README's topic and parameter tables match the code."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cp_walking.cp_controller import CP_CONTROLLER_PARAMS
+from cp_walking.nodes import messages
+from cp_walking.nodes.footstep_planner_node import FOOTSTEP_PLANNER_PARAMS
+from cp_walking.state_estimation import STATE_ESTIMATOR_PARAMS
+from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS
+from sim_bridge.node import SIM_BRIDGE_PARAMS
+
+README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+
+
+def _section(node: str) -> str:
+    start = README.index(f"**`{node}`**")
+    end = README.find("**`", start + 5)
+    return README[start:] if end < 0 else README[start:end]
+
+
+def test_every_parameter_is_in_its_node_table() -> None:
+    for node, specs in (("footstep_planner", FOOTSTEP_PLANNER_PARAMS),
+                        ("state_estimator", STATE_ESTIMATOR_PARAMS),
+                        ("cp_controller", CP_CONTROLLER_PARAMS),
+                        ("zmp_admittance_controller", WHOLE_BODY_PARAMS),
+                        ("sim_bridge", SIM_BRIDGE_PARAMS)):
+        table = _section(node)
+        for spec in specs:
+            assert f"| `{spec.name}` |" in table, f"{node}.{spec.name} missing from README"
+
+
+def test_every_topic_is_in_the_topic_table() -> None:
+    topics = [messages.CLOCK, messages.JOINT_STATES, messages.IMU, *messages.WRENCH.values(),
+              messages.JOINT_COMMANDS, messages.FOOTSTEP_PLAN, messages.STATE,
+              messages.CP_COMMAND, messages.COM_COMMAND, messages.GROUND_TRUTH]
+    for topic in topics:
+        assert f"`{topic}`" in README, f"topic {topic} missing from README"
