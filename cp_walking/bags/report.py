@@ -60,11 +60,11 @@ def _plan(info: BagInfo) -> FootstepPlan:
 def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
              controller: str | None = None) -> BagRun:
     """Rows by tick from the bag; BagError if a needed topic is missing or malformed."""
+    check_types(info, [t for t, _ in ROW_TOPICS.values() if t in info.topics])
     missing = [t for t, _ in ROW_TOPICS.values() if t not in info.topics]
     if missing:
         raise BagError(f"{info.folder}: topics {missing} are not in the bag (record them for "
                        "a report)")
-    check_types(info, [t for t, _ in ROW_TOPICS.values()])
     plan = _plan(info)
     ri = info.run_info
     if "walk_start_time" in ri:
