@@ -7,6 +7,7 @@ sensors; on a real robot it would come from ``/joint_states``, the IMU and the t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,8 +54,12 @@ class SensorFrame:
     def check(self) -> None:
         """Raise :class:`NonFiniteInputError` naming the first sensor field holding NaN/inf."""
         for name in self.FIELDS:
-            v = getattr(self, name)
-            if not np.all(np.isfinite(v)):
+            v = np.asarray(getattr(self, name), dtype=float)
+            # a finite sum of squares proves all entries finite (cheap at 1 kHz); otherwise
+            # (NaN/inf, or an overflow of huge finite values) check element-wise
+            if v.ndim == 1 and math.isfinite(v.dot(v)):
+                continue
+            if not np.isfinite(v).all():
                 raise NonFiniteInputError(f"sensor field '{name}' is not finite: {v.tolist()}")
-        if not np.isfinite(self.t):
+        if not math.isfinite(float(self.t)):
             raise NonFiniteInputError(f"sensor time is not finite: {self.t}")

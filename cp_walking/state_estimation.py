@@ -20,18 +20,19 @@ import numpy as np
 import pinocchio as pin
 
 from cp_walking.contact import ContactDetector, ContactState
-from cp_walking.lip import multibody_moment_terms
 from cp_walking.params import ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import SensorFrame
 from cp_walking.state import EstimatedState
 from cp_walking.wrench_estimation import (
-    angular_momentum_rate,
-    ground_reaction_wrench,
-    zmp_from_wrenches,
+    DEFAULT_MIN_FZ_N,
+    _ground_reaction_unchecked,
+    _ldot_unchecked,
+    _zmp_unchecked,
 )
 
 G = 9.81
+_SIDES = ("left", "right")
 MIN_COM_HEIGHT = 0.1  # [m] below this the LIP omega(t) = sqrt(g/z) is meaningless
 
 
@@ -103,6 +104,9 @@ class StateEstimator:
         # IMU mounting: rotation of the IMU site relative to the base (root joint) frame.
         frame = robot.model.frames[robot.imu_frame]
         self._r_imu_in_base = frame.placement.rotation.copy()
+        self._sole_ids = dict(robot.sole_frame)
+        self._sensor_ids = dict(robot.sensor_frame)
+        self._origin = np.zeros(3)
         geom = robot.foot
         self._sole_mass = geom.sole_mass if config.compensate_sole_weight else 0.0
         self._sole_com = np.array(geom.sole_com_in_sensor)
@@ -114,15 +118,15 @@ class StateEstimator:
         r_base = r_imu @ self._r_imu_in_base.T
         quat = pin.Quaternion(r_base)
         q = self._q
-        q[0:3] = 0.0
-        q[3:7] = (quat.x, quat.y, quat.z, quat.w)
+        q[3:7] = (quat.x, quat.y, quat.z, quat.w)  # q[0:3] stays 0: base at the origin
         q[7:] = frame.q
         model, data = self.robot.model, self.data
-        pin.forwardKinematics(model, data, q)
-        pin.updateFramePlacements(model, data)
+        # centerOfMass runs the forward kinematics (data.oMi) itself; only the four frames
+        # used here are placed
         com0 = pin.centerOfMass(model, data, q, False).copy()
-        soles = {s: data.oMf[self.robot.sole_frame[s]] for s in ("left", "right")}
-        sensors = {s: data.oMf[self.robot.sensor_frame[s]] for s in ("left", "right")}
+        soles = {s: pin.updateFramePlacement(model, data, self._sole_ids[s]) for s in _SIDES}
+        sensors = {s: pin.updateFramePlacement(model, data, self._sensor_ids[s])
+                   for s in _SIDES}
         # base position so that the anchor sole sits at its known ground pose
         offset = self.anchor_pose[:3] - soles[self.anchor].translation
         return com0, soles, sensors, offset
@@ -133,24 +137,22 @@ class StateEstimator:
         com0, soles, sensors, offset = self._kinematics(frame)
         com = com0 + offset
         feet = {}
-        for side in ("left", "right"):
+        for side in _SIDES:
             if side == self.anchor:  # the anchor foot is where it was put down
                 feet[side] = self.anchor_pose.copy()
                 continue
-            p = soles[side].translation + offset
-            feet[side] = np.array((p[0], p[1], p[2], _yaw(soles[side].rotation)))
-        # foot wrenches -> world, about the world origin
-        wrench = {}
-        origin = np.zeros(3)
-        for side, f, t in (("left", frame.left_force, frame.left_torque),
-                           ("right", frame.right_force, frame.right_torque)):
-            pose = sensors[side]
-            wrench[side] = ground_reaction_wrench(
-                f, t, pose.translation + offset, pose.rotation, origin,
-                self._sole_mass, self._sole_com, self.g)
-        (fl, tl), (fr, tr) = wrench["left"], wrench["right"]
+            sole = soles[side]
+            p = (sole.translation + offset).tolist()
+            feet[side] = np.array((p[0], p[1], p[2], _yaw(sole.rotation)))
+        # foot wrenches -> world, about the world origin (checked sensor data: no re-validation)
+        origin, w, c_s = self._origin, self._sole_mass * self.g, self._sole_com
+        pl, pr = sensors["left"], sensors["right"]
+        fl, tl = _ground_reaction_unchecked(frame.left_force, frame.left_torque,
+                                            pl.translation + offset, pl.rotation, origin, c_s, w)
+        fr, tr = _ground_reaction_unchecked(frame.right_force, frame.right_torque,
+                                            pr.translation + offset, pr.rotation, origin, c_s, w)
         contact = self.contact.update(float(fl[2]), float(fr[2]))
-        zmp = zmp_from_wrenches(fl, tl, fr, tr, origin)
+        zmp = _zmp_unchecked(fl, tl, fr, tr, origin, 0.0, DEFAULT_MIN_FZ_N)
         # CoM velocity: finite difference + first-order low-pass
         if self._com_prev is not None:
             raw = (com - self._com_prev) / self.config.dt
@@ -165,7 +167,9 @@ class StateEstimator:
         force = zmp.force
         if zmp.valid:  # paper, section III: z_ddot = F_z/m - g, L_dot from F and the ZMP
             z_ddot_raw = float(force[2]) / self.robot.mass - self.g
-            moments_raw = multibody_moment_terms(angular_momentum_rate(force, com, zmp.zmp))
+            # multibody moment terms of (13): [-L_dot_y, +L_dot_x] (lip.multibody_moment_terms)
+            ldx, ldy, _ = _ldot_unchecked(force, com, zmp.zmp, 0.0)
+            moments_raw = np.array((-ldy, ldx))
             a = self._alpha_mb
             self._z_ddot += a * (z_ddot_raw - self._z_ddot)
             self._moments += a * (moments_raw - self._moments)
@@ -175,7 +179,7 @@ class StateEstimator:
         state = EstimatedState(
             t=frame.t, com=com, com_vel=self._vel.copy(), cp=cp, omega=omega_t,
             zmp=zmp.zmp, zmp_valid=zmp.valid, force=force, z_ddot=z_ddot,
-            moment_terms=np.asarray(moments, dtype=float), contact=contact,
+            moment_terms=moments, contact=contact,
             left_foot=feet["left"], right_foot=feet["right"],
             anchor_left=self.anchor == "left")
         self._maybe_switch_anchor(contact, feet, soles, offset)

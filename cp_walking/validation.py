@@ -19,7 +19,11 @@ class NonFiniteInputError(ValueError):
 def require_finite(name: str, value: ArrayLike) -> NDArray[np.float64]:
     """Return ``value`` as a float array, or raise naming ``name`` if any entry is NaN/inf."""
     arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    # fast path (1 kHz loop): a sum of squares is finite iff every entry is (or it overflowed,
+    # then the exact element-wise check below decides)
+    if arr.ndim == 1 and math.isfinite(arr.dot(arr)):
+        return arr
+    if not np.isfinite(arr).all():
         raise NonFiniteInputError(f"{name} is not finite: {arr.tolist()!r}")
     return arr
 

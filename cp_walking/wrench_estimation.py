@@ -70,17 +70,21 @@ def sensor_wrench_to_world(
     rot = require_finite("sensor_rot", sensor_rot)
     if rot.shape != (3, 3):
         raise ValueError(f"sensor_rot must have shape (3, 3), got {rot.shape}")
+    return _sensor_wrench_unchecked(f_s, t_s, s, rot, o)
+
+
+def _sensor_wrench_unchecked(
+    f_s: NDArray, t_s: NDArray, s: NDArray, rot: NDArray, o: NDArray
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`sensor_wrench_to_world` on already validated float arrays (1 kHz fast path)."""
     f_w = rot @ f_s
     t_w = rot @ t_s
-    fx, fy, fz = float(f_w[0]), float(f_w[1]), float(f_w[2])
-    rx, ry, rz = float(s[0] - o[0]), float(s[1] - o[1]), float(s[2] - o[2])
-    torque = np.array(
-        (
-            t_w[0] + ry * fz - rz * fy,
-            t_w[1] + rz * fx - rx * fz,
-            t_w[2] + rx * fy - ry * fx,
-        )
-    )
+    fx, fy, fz = f_w.tolist()
+    tx, ty, tz = t_w.tolist()
+    sx, sy, sz = s.tolist()
+    ox, oy, oz = o.tolist()
+    rx, ry, rz = sx - ox, sy - oy, sz - oz
+    torque = np.array((tx + ry * fz - rz * fy, ty + rz * fx - rx * fz, tz + rx * fy - ry * fx))
     return f_w, torque
 
 
@@ -113,12 +117,28 @@ def ground_reaction_wrench(
         raise ValueError("sole_com_s is required when sole_mass > 0")
     c_s = _vec3("sole_com_s", sole_com_s)
     w = m_s * require_positive("g", g)
-    rot = np.asarray(sensor_rot, dtype=float)
-    c = rot @ c_s + np.asarray(sensor_pos, dtype=float) - np.asarray(about, dtype=float)
+    _add_sole_weight(f_w, t_o, np.asarray(sensor_rot, dtype=float), c_s,
+                     np.asarray(sensor_pos, dtype=float), np.asarray(about, dtype=float), w)
+    return f_w, t_o
+
+
+def _add_sole_weight(f_w: NDArray, t_o: NDArray, rot: NDArray, c_s: NDArray, s: NDArray,
+                     o: NDArray, w: float) -> None:
+    """Add the sole weight ``w`` N acting at its CoM ``c_s`` (sensor frame) in place."""
+    c = rot @ c_s
     # (c - o) x (0, 0, w) = (c_y w, -c_x w, 0)
     f_w[2] += w
-    t_o[0] += float(c[1]) * w
-    t_o[1] -= float(c[0]) * w
+    t_o[0] += (float(c[1]) + float(s[1]) - float(o[1])) * w
+    t_o[1] -= (float(c[0]) + float(s[0]) - float(o[0])) * w
+
+
+def _ground_reaction_unchecked(
+    f_s: NDArray, t_s: NDArray, s: NDArray, rot: NDArray, o: NDArray, c_s: NDArray, w: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`ground_reaction_wrench` on validated arrays with sole weight ``w`` = m_s g N."""
+    f_w, t_o = _sensor_wrench_unchecked(f_s, t_s, s, rot, o)
+    if w != 0.0:
+        _add_sole_weight(f_w, t_o, rot, c_s, s, o, w)
     return f_w, t_o
 
 
@@ -183,6 +203,12 @@ def zmp_from_wrenches(
     tr = _vec3("torque_right", torque_right)
     p = _vec3("o", o)
     pz = require_finite_scalar("plane_z", plane_z)
+    return _zmp_unchecked(fl, tl, fr, tr, p, pz, min_fz)
+
+
+def _zmp_unchecked(fl: NDArray, tl: NDArray, fr: NDArray, tr: NDArray, p: NDArray, pz: float,
+                   min_fz: float) -> ZmpEstimate:
+    """:func:`zmp_from_wrenches` on validated (3,) arrays (1 kHz fast path)."""
     use_l = bool(fl[2] >= min_fz)
     use_r = bool(fr[2] >= min_fz)
     if use_l and use_r:
@@ -225,6 +251,13 @@ def angular_momentum_rate(
     if p.shape != (2,):
         raise ValueError(f"zmp must have shape (2,), got {p.shape}")
     pz = require_finite_scalar("plane_z", plane_z)
-    rx, ry, rz = float(p[0] - c[0]), float(p[1] - c[1]), pz - float(c[2])
-    fx, fy, fz = float(f[0]), float(f[1]), float(f[2])
-    return np.array((ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx))
+    return np.array(_ldot_unchecked(f, c, p, pz))
+
+
+def _ldot_unchecked(f: NDArray, c: NDArray, p: NDArray,
+                    plane_z: float) -> tuple[float, float, float]:
+    """:func:`angular_momentum_rate` on validated arrays, as a float triple (fast path)."""
+    cx, cy, cz = c.tolist()
+    rx, ry, rz = float(p[0]) - cx, float(p[1]) - cy, plane_z - cz
+    fx, fy, fz = f.tolist()
+    return ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
