@@ -155,9 +155,9 @@ class _Observer:
         self.last_tick = -1
 
         def sub(key: str, topic: str, layout: object) -> None:
-            def cb(msg: Float64MultiArray) -> None:
+            def cb(raw: bytes) -> None:  # serialized: keeps the observer off the hot path
                 try:
-                    a = layout.unpack(msg, topic)  # type: ignore[attr-defined]
+                    a = layout.unpack_raw(raw, topic)  # type: ignore[attr-defined]
                 except ValueError as exc:
                     self.node.get_logger().error(f"{topic}: {exc}")
                     return
@@ -169,7 +169,7 @@ class _Observer:
                         self.last_tick = max(self.last_tick, k)
                         if a[-1] > 0.5 and self.fallen_at is None:
                             self.fallen_at = k
-            self.node.create_subscription(Float64MultiArray, topic, cb, GRAPH_QOS)
+            self.node.create_subscription(Float64MultiArray, topic, cb, GRAPH_QOS, raw=True)
 
         sub("state", STATE, STATE_LAYOUT)
         sub("cp", CP_COMMAND, CP_COMMAND_LAYOUT)

@@ -28,6 +28,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
 from cp_walking.footsteps import FootstepPlan
+from cp_walking.nodes.cdr import CdrError, decode_f64_array
 from cp_walking.nodes.graph_node import GraphNode
 from cp_walking.nodes.messages import (
     CLOCK,
@@ -37,9 +38,9 @@ from cp_walking.nodes.messages import (
     JOINT_COMMANDS,
     JOINT_STATES,
     WRENCH,
-    SensorMessages,
-    command_tick,
+    RawSensorMessages,
     joint_order,
+    label_tick,
 )
 from cp_walking.nodes.ros_common import (
     GRAPH_QOS,
@@ -75,6 +76,9 @@ SIM_BRIDGE_PARAMS = (
               "before tick 0 (the launcher sets 1)", default=0, min=0, max=100),
     ParamSpec("joints", list[str], "joint order of the position command", default=list(
         JOINT_NAMES)),
+    ParamSpec("clock_rate", float, "publication rate of /clock [Hz] of sim time (as Gazebo's "
+              "publish_rate); control nodes read time from the message stamps; 1000.0 = every "
+              "tick", default=100.0, min=1.0, max=10000.0),
     ParamSpec("stats_file", str, "write run statistics (rate, timeouts, latency) as JSON "
               "here at exit; empty = none", default=""),
 )
@@ -104,13 +108,15 @@ class SimBridgeNode(GraphNode):
         self._last_cmd_tick = -1
         self._t_pub = np.zeros(1 << 16, dtype=np.int64)
         self._gt = np.zeros(len(GROUND_TRUTH_LAYOUT.names))
-        self._gt_msg = Float64MultiArray()
+        self._gt_enc = GROUND_TRUTH_LAYOUT.encoder()
+        self._clock_every = max(1, int(round(p["rate"] / p["clock_rate"])))
+        self._clock = Clock()
 
     def on_plan(self, plan: FootstepPlan) -> None:
         q0 = initial_configuration(RobotModel.load(), plan, self.params["initial_com_height"])
         self.sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
         self.held = q0[7:].copy()
-        self.msgs = SensorMessages(JOINT_NAMES)
+        self.msgs = RawSensorMessages(JOINT_NAMES)
         self.p_clock = self.create_publisher(Clock, CLOCK, SENSOR_QOS)
         self.p_js = self.create_publisher(JointState, JOINT_STATES, SENSOR_QOS)
         self.p_imu = self.create_publisher(Imu, IMU, SENSOR_QOS)
@@ -118,11 +124,18 @@ class SimBridgeNode(GraphNode):
                      for s, t in WRENCH.items()}
         self.p_gt = self.create_publisher(Float64MultiArray, GROUND_TRUTH, GRAPH_QOS)
         self.sub_cmd = self.create_subscription(Float64MultiArray, JOINT_COMMANDS,
-                                                self._on_command, GRAPH_QOS)
+                                                self._on_command, GRAPH_QOS, raw=True)
 
     # --- commands -------------------------------------------------------------------------
-    def _on_command(self, msg: Float64MultiArray) -> None:
-        tick = command_tick(msg)
+    def _on_command(self, raw: bytes) -> None:
+        try:
+            labels, values = decode_f64_array(raw)
+        except (CdrError, ValueError, UnicodeDecodeError) as exc:
+            self.stats["rejected"] += 1
+            self.get_logger().error(f"malformed command rejected: {exc}",
+                                    throttle_duration_sec=1.0)
+            return
+        tick = label_tick(labels)
         lockstep = self.params["mode"] == LOCKSTEP
         if tick is not None and (tick != self.k if lockstep else tick <= self._last_cmd_tick):
             self.stats["stale"] += 1
@@ -130,7 +143,7 @@ class SimBridgeNode(GraphNode):
         if tick is not None:
             self._last_cmd_tick = tick
             self._lat.append(time.monotonic_ns() - int(self._t_pub[tick % len(self._t_pub)]))
-        data = np.asarray(msg.data, dtype=float)
+        data = np.array(values, dtype=float)
         self.answered = True
         log = self.get_logger()
         if data.shape != (len(JOINT_NAMES),):
@@ -154,13 +167,15 @@ class SimBridgeNode(GraphNode):
         k, sim = self.k, self.sim
         t = stamp_to_seconds(k * TICK_NS)
         frame = read_sensor_frame(sim, t)
-        self.msgs.fill(k, frame, sim.joint_efforts())
+        js, imu, lw, rw = self.msgs.fill(k, frame, sim.joint_efforts())
         self._t_pub[k % len(self._t_pub)] = time.monotonic_ns()
-        self.p_js.publish(self.msgs.joint_states)
-        self.p_imu.publish(self.msgs.imu)
-        self.p_ft["left"].publish(self.msgs.wrench["left"])
-        self.p_ft["right"].publish(self.msgs.wrench["right"])
-        self.p_clock.publish(Clock(clock=ns_to_time(k * TICK_NS)))
+        self.p_js.publish(js)
+        self.p_imu.publish(imu)
+        self.p_ft["left"].publish(lw)
+        self.p_ft["right"].publish(rw)
+        if k % self._clock_every == 0:
+            self._clock.clock = ns_to_time(k * TICK_NS)
+            self.p_clock.publish(self._clock)
         pos, quat = sim.base_pose()
         self.fallen = self.fallen or pos[2] < self.params["fall_height"] \
             or sim.non_foot_floor_contact()
@@ -171,7 +186,7 @@ class SimBridgeNode(GraphNode):
         gt[7:10] = pos
         gt[10:14] = quat
         gt[14] = float(self.fallen)
-        self.p_gt.publish(GROUND_TRUTH_LAYOUT.pack(gt, self._gt_msg))
+        self.p_gt.publish(GROUND_TRUTH_LAYOUT.pack_raw(gt, self._gt_enc))
 
     def _step(self) -> None:
         assert self.held is not None
@@ -223,14 +238,24 @@ class SimBridgeNode(GraphNode):
             deadline = time.monotonic_ns() + timeout_ns
 
     def _run_realtime(self) -> None:
+        """Wall-clock loop on absolute deadlines ``t0 + k * period`` (no rclpy timer).
+
+        Records each tick's start for the period jitter and counts ticks stepped without a
+        command answering them (late or dropped commands); an overrun of more than one
+        period restarts the deadlines from now (counted)."""
         lean = self.lean
         period = int(round(1e9 / self.params["rate"]))
+        starts = self._starts = np.zeros(1 << 20, dtype=np.int64)
         t_next = time.monotonic_ns()
         while not self.stop_requested and self.context.ok():
+            if self.k < len(starts):
+                starts[self.k] = time.monotonic_ns()
             self._publish_tick()
             t_next += period
             while (now := time.monotonic_ns()) < t_next and not self.stop_requested:
                 lean.spin_once(t_next - now)
+            if self._last_cmd_tick != self.k:
+                self.stats["unanswered"] = self.stats.get("unanswered", 0) + 1
             self._step()
             if time.monotonic_ns() - t_next > period:
                 self.stats["overruns"] += 1
@@ -245,6 +270,13 @@ class SimBridgeNode(GraphNode):
         lat = np.array(self._lat[1:], dtype=float) * 1e-6  # ms; the first one includes startup
         s["latency_median_ms"] = float(np.median(lat)) if lat.size else None
         s["latency_p99_ms"] = float(np.percentile(lat, 99)) if lat.size else None
+        starts = getattr(self, "_starts", None)
+        if starts is not None and self.k > 2:
+            dev = np.abs(np.diff(starts[1:min(self.k, len(starts))]) * 1e-3
+                         - 1e6 / self.params["rate"])  # us
+            s["period_jitter_us_p99"] = float(np.percentile(dev, 99))
+            s["period_jitter_us_median"] = float(np.median(dev))
+            s["latency_samples"] = int(lat.size)
         self.get_logger().info("run statistics: " + json.dumps(s))
         if self.params["stats_file"]:
             Path(self.params["stats_file"]).write_text(json.dumps(s, indent=2) + "\n")

@@ -6,6 +6,7 @@ CP (10), CP law (5) or (17)-(18), Euclidean projection onto the support polygon 
 
 from __future__ import annotations
 
+import numpy as np
 from std_msgs.msg import Float64MultiArray
 
 from cp_walking.cp_controller import CP_CONTROLLER_PARAMS
@@ -20,22 +21,24 @@ from cp_walking.validation import NonFiniteInputError
 
 
 class CpControllerNode(GraphNode):
-    """One CP command per received state."""
+    """One CP command per received state (taken and published serialized: hot path)."""
 
     def __init__(self) -> None:
         super().__init__("cp_controller", CP_CONTROLLER_PARAMS)
-        self._msg = Float64MultiArray()
+        self._enc = CP_COMMAND_LAYOUT.encoder()
+        self._out = np.empty(len(CP_COMMAND_LAYOUT.names))
 
     def on_plan(self, plan: FootstepPlan) -> None:
         self.stage = make_cp_controller(RobotModel.load(), plan, self.params)
         self.pub = self.create_publisher(Float64MultiArray, CP_COMMAND, GRAPH_QOS)
-        self.create_subscription(Float64MultiArray, STATE, self._on_state, GRAPH_QOS)
+        self.create_subscription(Float64MultiArray, STATE, self._on_state, GRAPH_QOS,
+                                 raw=True)
 
-    def _on_state(self, msg: Float64MultiArray) -> None:
+    def _on_state(self, raw: bytes) -> None:
         try:
-            state = EstimatedState.from_array(STATE_LAYOUT.unpack(msg, STATE))
+            state = EstimatedState.from_array(STATE_LAYOUT.unpack_raw(raw, STATE))
             cmd = self.stage.update(state)
-            self.pub.publish(CP_COMMAND_LAYOUT.pack(cmd.to_array(), self._msg))
+            self.pub.publish(CP_COMMAND_LAYOUT.pack_raw(cmd.to_array(self._out), self._enc))
         except (LabelError, NonFiniteInputError, ValueError) as exc:
             self.get_logger().error(f"state rejected, no CP command published: {exc}",
                                     throttle_duration_sec=1.0)

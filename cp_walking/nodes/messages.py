@@ -19,6 +19,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from cp_walking.footsteps import FootstepPlan, dump_plan, plan_from_dict
+from cp_walking.nodes import cdr
 from cp_walking.nodes.ros_common import LabelledLayout, ns_to_time, time_to_ns
 from cp_walking.sensors import TICK_NS, SensorFrame, stamp_to_seconds
 from cp_walking.state import CP_COMMAND_FIELDS, STATE_FIELDS
@@ -108,6 +109,101 @@ class SensorMessages:
             t.x, t.y, t.z = (float(v) for v in torque)
 
 
+class RawSensorMessages:
+    """The four sensor messages of one tick as serialized bytes (hot path of the sim bridge).
+
+    Same content as :class:`SensorMessages` (the templates are serialized from it); per tick
+    only the stamps and float64 values are written, then :meth:`fill` returns the bytes.
+    """
+
+    def __init__(self, joint_names: Sequence[str]) -> None:
+        from rclpy.serialization import serialize_message
+
+        n = len(joint_names)
+        msgs = SensorMessages(joint_names)
+        msgs.fill(0, SensorFrame(0.0, np.zeros(n), np.zeros(n), np.array((1.0, 0, 0, 0)),
+                                 np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
+                                 np.zeros(3), np.zeros(3)), np.zeros(n))
+        self.js, (self._pos, self._vel, self._eff) = cdr.joint_state_templates(
+            serialize_message(msgs.joint_states), n)
+        self.imu = cdr.imu_template(serialize_message(msgs.imu))
+        self.wrench = {s: cdr.wrench_template(serialize_message(m))
+                       for s, m in msgs.wrench.items()}
+
+    def fill(self, tick: int, frame: SensorFrame,
+             effort: np.ndarray) -> tuple[bytes, bytes, bytes, bytes]:
+        """(joint_states, imu, left wrench, right wrench) bytes of ``frame``, stamped ``tick``."""
+        ns = tick * TICK_NS
+        js, imu, lw, rw = self.js, self.imu, self.wrench["left"], self.wrench["right"]
+        v = js.values
+        v[self._pos], v[self._vel], v[self._eff] = frame.q, frame.dq, effort
+        iv = imu.values  # orientation x y z w, cov, gyro, cov, acc, cov
+        iv[0:3], iv[3] = frame.imu_quat[1:4], frame.imu_quat[0]
+        iv[13:16], iv[25:28] = frame.imu_gyro, frame.imu_acc
+        lw.values[0:3], lw.values[3:6] = frame.left_force, frame.left_torque
+        rw.values[0:3], rw.values[3:6] = frame.right_force, frame.right_torque
+        for m in (js, imu, lw, rw):
+            m.set_stamp(ns)
+        return js.encode(), imu.encode(), lw.encode(), rw.encode()
+
+
+class RawSensorFrameAssembler:
+    """Serialized sensor messages of one tick -> :class:`SensorFrame` (as :func:`frame_from_msgs`).
+
+    :meth:`put` stores one message by kind (``joint_states``, ``imu``, ``left``, ``right``)
+    and returns the tick once all four carry the same stamp (else None). Joint names are
+    re-parsed only when their bytes change. Raises ValueError on a malformed message or a
+    joint-name / length mismatch.
+    """
+
+    KINDS = ("joint_states", "imu", "left", "right")
+
+    def __init__(self, expected: Sequence[str]) -> None:
+        self.expected = tuple(expected)
+        self._ns = dict.fromkeys(self.KINDS, -1)
+        self._raw: dict[str, bytes] = {}
+        self._names: bytes | None = None
+        self._order = np.arange(len(self.expected))
+
+    def put(self, kind: str, raw: bytes) -> int | None:
+        try:
+            ns = cdr.header_end(raw)[0]
+        except (cdr.CdrError, ValueError) as exc:
+            raise ValueError(f"{kind}: malformed message: {exc}") from None
+        self._ns[kind] = ns
+        self._raw[kind] = raw
+        first = self._ns["joint_states"]
+        if first < 0 or any(self._ns[k] != first for k in self.KINDS):
+            return None
+        return first // TICK_NS
+
+    def frame(self) -> SensorFrame:
+        """SensorFrame of the complete tick (time [s] = ``stamp_to_seconds`` of the stamp)."""
+        raw = self._raw
+        js = raw["joint_states"]
+        try:
+            start, end = cdr.joint_names_span(js)
+            if js[start:end] != self._names:
+                self._order = joint_order(cdr.decode_joint_names(js, (start, end)),
+                                          self.expected)
+                self._names = js[start:end]
+            q, dq, _ = cdr.decode_joint_state(js, end)
+            _, imu = cdr.decode_imu(raw["imu"])
+            _, lw = cdr.decode_wrench(raw["left"])
+            _, rw = cdr.decode_wrench(raw["right"])
+        except (cdr.CdrError, IndexError, UnicodeDecodeError) as exc:
+            raise ValueError(f"malformed sensor message: {exc}") from None
+        n = len(self._order)
+        if q.shape != (n,) or dq.shape != (n,):
+            raise ValueError(f"/joint_states has {q.size} positions and {dq.size} velocities, "
+                             f"expected {n} each")
+        return SensorFrame(
+            t=stamp_to_seconds(self._ns["joint_states"]), q=q[self._order], dq=dq[self._order],
+            imu_quat=imu[(3, 0, 1, 2),], imu_gyro=imu[13:16].copy(), imu_acc=imu[25:28].copy(),
+            left_force=lw[0:3].copy(), left_torque=lw[3:6].copy(),
+            right_force=rw[0:3].copy(), right_torque=rw[3:6].copy())
+
+
 def stamp_tick(msg: JointState | Imu | WrenchStamped) -> int:
     """Tick of a sensor message's header stamp (floor of ns / TICK_NS)."""
     return time_to_ns(msg.header.stamp) // TICK_NS
@@ -161,10 +257,14 @@ def command_msg(msg: Float64MultiArray, tick: int, q: np.ndarray) -> Float64Mult
 
 def command_tick(msg: Float64MultiArray) -> int | None:
     """The tick a command answers, or None when the label carries none (a foreign publisher)."""
-    dims = msg.layout.dim
-    if not dims or not dims[0].label.startswith("tick="):
+    return label_tick([d.label for d in msg.layout.dim[:1]])
+
+
+def label_tick(labels: Sequence[str]) -> int | None:
+    """:func:`command_tick` from the dims' labels (of a serialized command)."""
+    if not labels or not labels[0].startswith("tick="):
         return None
     try:
-        return int(dims[0].label[5:])
+        return int(labels[0][5:])
     except ValueError:
         return None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import signal
+import struct
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -34,6 +35,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from cp_walking.nodes.cdr import CdrError, LabelledArrayEncoder, decode_f64_array
 
 # --------------------------------------------------------------------------------------------
 # QoS. Everything in the loop is RELIABLE: a reliable publisher also matches best-effort
@@ -413,6 +416,18 @@ class LabelledLayout:
         msg.data = arr
         return msg
 
+    def encoder(self) -> LabelledArrayEncoder:
+        """Serializer of this layout for ``publish(bytes)`` (see :meth:`pack_raw`)."""
+        return LabelledArrayEncoder(self.label, len(self.names))
+
+    def pack_raw(self, values: NDArray[np.float64], encoder: LabelledArrayEncoder) -> bytes:
+        """:meth:`pack` as serialized bytes (``encoder`` from :meth:`encoder`); all finite."""
+        arr = np.asarray(values, dtype=float)
+        if arr.shape != (len(self.names),):
+            raise LabelError(f"expected {len(self.names)} values, got shape {arr.shape}")
+        self._check_finite(arr, "pack")
+        return encoder.encode(arr)
+
     def pack_dict(self, values: dict[str, float]) -> Float64MultiArray:
         """Pack ``{field: value}`` (exactly the layout's fields)."""
         if set(values) != set(self.names):
@@ -422,7 +437,20 @@ class LabelledLayout:
     def unpack(self, msg: Float64MultiArray, source: str = "message") -> NDArray[np.float64]:
         """Values of ``msg`` in field order; raises LabelError on label mismatch or NaN/inf."""
         dims = msg.layout.dim
-        label = dims[0].label if dims else ""
+        return self.check_values(dims[0].label if dims else "", msg.data, source)
+
+    def unpack_raw(self, raw: bytes, source: str = "message") -> NDArray[np.float64]:
+        """:meth:`unpack` of a serialized message (``raw=True`` subscription), no rclpy objects.
+
+        Raises LabelError as :meth:`unpack` (a malformed CDR buffer too)."""
+        try:
+            labels, data = decode_f64_array(raw)
+        except (CdrError, struct.error, UnicodeDecodeError) as exc:
+            raise LabelError(f"{source}: malformed Float64MultiArray: {exc}") from None
+        return self.check_values(labels[0] if labels else "", data, source)
+
+    def check_values(self, label: str, data: Any, source: str) -> NDArray[np.float64]:
+        """Checked copy of ``data`` [float64] given the message's label (see :meth:`unpack`)."""
         if label != self.label:
             got = label.split(",") if label else []
             diff = [f"{i}: {g!r} != {w!r}" for i, (g, w) in enumerate(zip(got, self.names,
@@ -430,7 +458,7 @@ class LabelledLayout:
                     if g != w]
             raise LabelError(f"{source}: labels do not match (got {len(got)} fields, want "
                              f"{len(self.names)}; first differences {diff[:3]})")
-        arr = np.asarray(msg.data, dtype=float)
+        arr = np.array(data, dtype=float)
         if arr.shape != (len(self.names),):
             raise LabelError(f"{source}: {arr.size} values for {len(self.names)} fields")
         self._check_finite(arr, source)

@@ -20,9 +20,7 @@ from cp_walking.nodes.messages import (
     STATE,
     STATE_LAYOUT,
     WRENCH,
-    frame_from_msgs,
-    joint_order,
-    stamp_tick,
+    RawSensorFrameAssembler,
 )
 from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS, run_node
 from cp_walking.nodes.stages import make_estimator
@@ -30,18 +28,20 @@ from cp_walking.robot_model import JOINT_NAMES, RobotModel
 from cp_walking.state_estimation import STATE_ESTIMATOR_PARAMS, EstimationError
 from cp_walking.validation import NonFiniteInputError
 
-_KINDS = ("joint_states", "imu", "left", "right")
-
 
 class StateEstimatorNode(GraphNode):
-    """Synchronises the sensor messages by stamp and runs the estimator once per tick."""
+    """Synchronises the sensor messages by stamp and runs the estimator once per tick.
+
+    Hot path: the sensor topics are taken serialized (``raw=True``) and decoded with numpy
+    (:class:`RawSensorFrameAssembler`); the state is published as bytes.
+    """
 
     def __init__(self) -> None:
         super().__init__("state_estimator", STATE_ESTIMATOR_PARAMS)
-        self._latest: dict[str, object] = {}
+        self._frames = RawSensorFrameAssembler(JOINT_NAMES)
         self._last_tick = -1
-        self._order: tuple[tuple[str, ...], np.ndarray] | None = None
-        self._msg = Float64MultiArray()
+        self._enc = STATE_LAYOUT.encoder()
+        self._state = np.empty(len(STATE_LAYOUT.names))
 
     def on_plan(self, plan: FootstepPlan) -> None:
         self.estimator = make_estimator(RobotModel.load(), plan, self.params)
@@ -49,37 +49,31 @@ class StateEstimatorNode(GraphNode):
         for kind, mtype, topic in (("joint_states", JointState, JOINT_STATES), ("imu", Imu, IMU),
                                    ("left", WrenchStamped, WRENCH["left"]),
                                    ("right", WrenchStamped, WRENCH["right"])):
-            self.create_subscription(mtype, topic, self._receiver(kind), SENSOR_QOS)
+            self.create_subscription(mtype, topic, self._receiver(kind), SENSOR_QOS, raw=True)
 
     def _receiver(self, kind: str):  # noqa: ANN202
-        def cb(msg: object) -> None:
-            self._latest[kind] = msg
-            self._try_tick()
+        put = self._frames.put
+
+        def cb(raw: bytes) -> None:
+            try:
+                tick = put(kind, raw)
+            except ValueError as exc:
+                self.get_logger().error(f"{kind}: {exc}", throttle_duration_sec=1.0)
+                return
+            if tick is not None and tick > self._last_tick:
+                self._tick(tick)
         return cb
 
-    def _try_tick(self) -> None:
-        if len(self._latest) < 4:
-            return
-        ticks = {stamp_tick(self._latest[k]) for k in _KINDS}  # type: ignore[arg-type]
-        if len(ticks) != 1:
-            return
-        tick = ticks.pop()
-        if tick <= self._last_tick:
-            return
+    def _tick(self, tick: int) -> None:
         self._last_tick = tick
-        js, imu, left, right = (self._latest[k] for k in _KINDS)
-        log = self.get_logger()
         try:
-            names = tuple(js.name)  # type: ignore[attr-defined]
-            if self._order is None or self._order[0] != names:
-                self._order = (names, joint_order(names, JOINT_NAMES))
-            frame = frame_from_msgs(js, imu, left, right, self._order[1])  # type: ignore[arg-type]
+            frame = self._frames.frame()
             frame.check()
             state = self.estimator.update(frame)
-            self.pub.publish(STATE_LAYOUT.pack(state.to_array(), self._msg))
+            self.pub.publish(STATE_LAYOUT.pack_raw(state.to_array(self._state), self._enc))
         except (NonFiniteInputError, EstimationError, ValueError) as exc:
-            log.error(f"tick {tick}: sensor frame rejected, no state published: {exc}",
-                      throttle_duration_sec=1.0)
+            self.get_logger().error(f"tick {tick}: sensor frame rejected, no state published: "
+                                    f"{exc}", throttle_duration_sec=1.0)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -13,6 +13,7 @@ import numpy as np
 from std_msgs.msg import Float64MultiArray
 
 from cp_walking.footsteps import FootstepPlan
+from cp_walking.nodes.cdr import encode_f64_array
 from cp_walking.nodes.graph_node import GraphNode
 from cp_walking.nodes.messages import (
     COM_COMMAND,
@@ -22,7 +23,6 @@ from cp_walking.nodes.messages import (
     JOINT_COMMANDS,
     STATE,
     STATE_LAYOUT,
-    command_msg,
     joint_order,
     tick_of_seconds,
 )
@@ -39,7 +39,10 @@ JOINTS_PARAM = ParamSpec("joints", list[str], "joint order of the position comma
 
 
 class ZmpAdmittanceNode(GraphNode):
-    """Runs the whole-body stage once both the state and the CP command of a tick arrived."""
+    """Runs the whole-body stage once both the state and the CP command of a tick arrived.
+
+    Hot path: inputs are taken serialized, outputs published as bytes (the joint command first).
+    """
 
     def __init__(self) -> None:
         super().__init__("zmp_admittance_controller", (*WHOLE_BODY_PARAMS, JOINTS_PARAM))
@@ -52,27 +55,28 @@ class ZmpAdmittanceNode(GraphNode):
         self._state: EstimatedState | None = None
         self._cmd: CpCommand | None = None
         self._last_tick = -1
-        self._msg = Float64MultiArray()
-        self._com_msg = Float64MultiArray()
+        self._com_enc = COM_COMMAND_LAYOUT.encoder()
+        self._com = np.empty(len(COM_COMMAND_LAYOUT.names))
 
     def on_plan(self, plan: FootstepPlan) -> None:
         self.stage, _ = make_whole_body(RobotModel.load(), plan, self.params)
         self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, GRAPH_QOS)
         self.com_pub = self.create_publisher(Float64MultiArray, COM_COMMAND, GRAPH_QOS)
-        self.create_subscription(Float64MultiArray, STATE, self._on_state, GRAPH_QOS)
-        self.create_subscription(Float64MultiArray, CP_COMMAND, self._on_cmd, GRAPH_QOS)
+        self.create_subscription(Float64MultiArray, STATE, self._on_state, GRAPH_QOS, raw=True)
+        self.create_subscription(Float64MultiArray, CP_COMMAND, self._on_cmd, GRAPH_QOS,
+                                 raw=True)
 
-    def _on_state(self, msg: Float64MultiArray) -> None:
+    def _on_state(self, raw: bytes) -> None:
         try:
-            self._state = EstimatedState.from_array(STATE_LAYOUT.unpack(msg, STATE))
+            self._state = EstimatedState.from_array(STATE_LAYOUT.unpack_raw(raw, STATE))
         except (LabelError, NonFiniteInputError, ValueError) as exc:
             self.get_logger().error(f"state rejected: {exc}", throttle_duration_sec=1.0)
             return
         self._try_tick()
 
-    def _on_cmd(self, msg: Float64MultiArray) -> None:
+    def _on_cmd(self, raw: bytes) -> None:
         try:
-            self._cmd = CpCommand.from_array(CP_COMMAND_LAYOUT.unpack(msg, CP_COMMAND))
+            self._cmd = CpCommand.from_array(CP_COMMAND_LAYOUT.unpack_raw(raw, CP_COMMAND))
         except (LabelError, NonFiniteInputError, ValueError) as exc:
             self.get_logger().error(f"CP command rejected: {exc}", throttle_duration_sec=1.0)
             return
@@ -97,11 +101,10 @@ class ZmpAdmittanceNode(GraphNode):
             self.get_logger().error(f"tick {tick}: non-finite joint command withheld: "
                                     f"{q.tolist()}", throttle_duration_sec=1.0)
             return
-        self.pub.publish(command_msg(self._msg, tick, q[self._out]))
-        com = wb.com_target
-        self.com_pub.publish(COM_COMMAND_LAYOUT.pack(
-            (s.t, com[0], com[1], com[2], float(wb.ik_ok)),
-            self._com_msg))
+        self.pub.publish(encode_f64_array(f"tick={tick}", q[self._out]))
+        com, out = wb.com_target, self._com
+        out[0], out[1:4], out[4] = s.t, com[:3], float(wb.ik_ok)
+        self.com_pub.publish(COM_COMMAND_LAYOUT.pack_raw(out, self._com_enc))
 
 
 def main(args: list[str] | None = None) -> None:
