@@ -6,20 +6,21 @@ loop, so both produce the same desired ZMP from the same estimated state.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from cp_walking.contact import ContactState
-from cp_walking.cp_laws import extended_cp_law, lip_cp_law
+from cp_walking.cp_laws import _extended_xy, _lip_xy, k_d
 from cp_walking.cp_reference import CpReference, build_reference
 from cp_walking.footsteps import FootstepPlan
 from cp_walking.gait import STEP, GaitSchedule
-from cp_walking.lip import capture_point
 from cp_walking.lip import omega as lip_omega
 from cp_walking.params import ParamSpec
 from cp_walking.state import CpCommand, EstimatedState
-from cp_walking.support_polygon import project_onto_polygon, support_polygon
+from cp_walking.support_polygon import _project, _support_vertices
+from cp_walking.validation import require_finite, require_finite_scalar, require_positive
 
 LIP = "lip"
 EXTENDED = "extended"
@@ -73,6 +74,8 @@ class CpControllerStage:
                                                       preview=config.preview_steps)
         self.schedule = GaitSchedule(plan)
         self.double_support = float(plan.double_support)
+        self._k_lip = k_d(self.omega0, config.t_ech)  # (5) gain with the constant omega0
+        self._half_sole = (0.5 * self.sole[0], 0.5 * self.sole[1])
 
     def planned_support(self, contact: ContactState, tp: float) -> ContactState:
         """Feet that are in contact *and* planned to support at plan time ``tp`` [s].
@@ -99,26 +102,54 @@ class CpControllerStage:
     def update(self, state: EstimatedState) -> CpCommand:
         """One control tick: (10) -> (5) or (17)-(18) -> Euclidean projection (section IV)."""
         c = self.config
+        check_state(state)
         tp = max(self.plan_time(state.t), 0.0)
-        xi_d = self.reference.xi_d(tp)
-        xi_target = self.reference.xi_target(tp, c.t_ech)
-        com_xy = state.com[:2]
+        ref = self.reference
+        xi_d = ref._xi_d_xy(tp)
+        xi_target = ref._xi_d_xy(tp + c.t_ech)  # (10): xi_target(t) = xi_d(t + T_ech)
+        com = state.com.tolist()
         if c.controller == LIP or not state.zmp_valid:
             # no contact force (flight): (17) is undefined, fall back to the LIP law
             # LIP baseline: constant omega0, the CP defined with omega0 as well (eq. 2).
-            xi = capture_point(com_xy, state.com_vel[:2], self.omega0)
-            p_d = lip_cp_law(xi, xi_target, self.omega0, c.t_ech)
+            vx, vy = state.com_vel.tolist()[:2]
+            w0 = self.omega0
+            p_d = _lip_xy((com[0] + vx / w0, com[1] + vy / w0), xi_target, self._k_lip)
         else:
-            p_d = extended_cp_law(
-                state.cp, xi_target, com_xy, float(state.com[2]), float(state.com_vel[2]),
-                state.z_ddot, state.moment_terms, self.mass, c.t_ech, self.g)
-        polygon = support_polygon(self.planned_support(state.contact, tp),
-                                  state.foot_xy_yaw("left"),
-                                  state.foot_xy_yaw("right"), *self.sole)
-        if len(polygon) == 0:  # no foot in contact: nothing to project onto
-            p_p, projected = np.asarray(p_d, dtype=float), False
+            if not com[2] > 0.0:  # omega(t) = sqrt(g / z) needs z > 0
+                require_positive("z", com[2])
+            p_d = _extended_xy(state.cp.tolist(), xi_target, com, com[2],
+                               float(state.com_vel[2]), float(state.z_ddot),
+                               state.moment_terms.tolist(), self.mass, c.t_ech, self.g)
+        support = self.planned_support(state.contact, tp)
+        left = state.left_foot.tolist() if support.left else None
+        right = state.right_foot.tolist() if support.right else None
+        verts = _support_vertices(None if left is None else (left[0], left[1], left[3]),
+                                  None if right is None else (right[0], right[1], right[3]),
+                                  *self._half_sole)
+        if not verts:  # no foot in contact: nothing to project onto
+            p_p, projected = np.array(p_d), False
         else:
-            res = project_onto_polygon(p_d, polygon)
+            res = _project(p_d[0], p_d[1], verts)
             p_p, projected = res.point, res.projected
-        return CpCommand(state.t, xi_d, xi_target, np.asarray(p_d, dtype=float), p_p,
-                         projected, self.reference.segment_index(tp))
+        return CpCommand(state.t, np.array(xi_d), np.array(xi_target), np.array(p_d), p_p,
+                         projected, ref.segment_index(tp))
+
+
+def check_state(state: EstimatedState) -> None:
+    """Raise :class:`NonFiniteInputError` naming the first non-finite field of ``state``.
+
+    Cheap when all are finite (one sum of squares), so every stage can afford it per tick.
+    """
+    acc = float(state.t) ** 2 + float(state.z_ddot) ** 2 + float(state.omega) ** 2
+    for name in _STATE_VECTORS:
+        v = getattr(state, name)
+        acc += float(v.dot(v))
+    if not math.isfinite(acc):
+        for name in ("t", "z_ddot", "omega"):
+            require_finite_scalar(f"state.{name}", getattr(state, name))
+        for name in _STATE_VECTORS:
+            require_finite(f"state.{name}", getattr(state, name))
+
+
+_STATE_VECTORS = ("com", "com_vel", "cp", "zmp", "force", "moment_terms", "left_foot",
+                  "right_foot")

@@ -66,6 +66,29 @@ def extended_cp_law(xi: ArrayLike, xi_target: ArrayLike, com_xy: ArrayLike, z: f
     return (g_ * p_hat + (zdd - half) * x + half * xi_ + mom / m) / gz
 
 
+def _lip_xy(xi: list[float], xt: list[float], k: float) -> tuple[float, float]:
+    """(5) per axis on float pairs with the gain ``k`` = k_d (fast path of :func:`lip_cp_law`)."""
+    k1 = 1.0 - k
+    return k * xt[0] + k1 * xi[0], k * xt[1] + k1 * xi[1]
+
+
+def _extended_xy(xi: list[float], xt: list[float], x: list[float], z: float, zd: float,
+                 zdd: float, mom: list[float], m: float, t_ech: float,
+                 g: float) -> tuple[float, float]:
+    """(17)-(18) per axis on float pairs of checked inputs (fast path of
+    :func:`extended_cp_law`, same operations in the same order)."""
+    gz = g + zdd
+    if gz <= 0.0:
+        raise NoContactError(f"g + z_ddot = {gz!r} m/s^2 <= 0: no ground contact force")
+    w = math.sqrt(g / z)
+    k = 1.0 / (1.0 - math.exp(w * t_ech))
+    k1 = 1.0 - k
+    half = 0.5 * w * zd
+    a = zdd - half
+    return ((g * (k * xt[0] + k1 * xi[0]) + a * x[0] + half * xi[0] + mom[0] / m) / gz,
+            (g * (k * xt[1] + k1 * xi[1]) + a * x[1] + half * xi[1] + mom[1] / m) / gz)
+
+
 def closed_loop_matrix(omega: float, k_d: float) -> NDArray[np.float64]:
     """System matrix of (6) for state [x, xi] (one axis): [[-omega, omega], [0, k_d omega]]."""
     w = require_finite_scalar("omega", omega)

@@ -97,6 +97,22 @@ def _forward(xi0: NDArray[np.float64], p: NDArray[np.float64], p_next: NDArray[n
     return p + (s * omega) * v_w + v_w + math.exp(omega * s) * (xi_c - p - v_w)
 
 
+def _forward_xy(x0: float, y0: float, px: float, py: float, nx: float, ny: float,
+                t_const: float, t_ds: float, omega: float, tau: float) -> tuple[float, float]:
+    """:func:`_forward` per axis on floats (same operations in the same order)."""
+    if tau <= t_const or t_ds <= 0.0:
+        e = math.exp(omega * tau)
+        return px + e * (x0 - px), py + e * (y0 - py)
+    e = math.exp(omega * t_const)
+    cx, cy = px + e * (x0 - px), py + e * (y0 - py)
+    s = tau - t_const
+    tw = t_ds * omega
+    vx, vy = (nx - px) / tw, (ny - py) / tw
+    so = s * omega
+    es = math.exp(omega * s)
+    return px + so * vx + vx + es * (cx - px - vx), py + so * vy + vy + es * (cy - py - vy)
+
+
 def _backward(xi_end: NDArray[np.float64], q: NDArray[np.float64], q_next: NDArray[np.float64],
               omega: float, t_const: float, t_ds: float) -> NDArray[np.float64]:
     """Initial CP of a unit that ends at ``xi_end`` (inverse of :func:`_forward`)."""
@@ -116,6 +132,10 @@ class CpReference:
         self._starts = [s.t_start for s in segments]
         self.end_time = segments[-1].t_end
         self.rest_point = segments[-1].xi_eos
+        # float copies of each segment for the 1 kHz scalar path of xi_d
+        self._units = [(*sg.xi_ini.tolist(), *sg.zmp.tolist(), *sg.zmp_next.tolist(),
+                        sg.t_transfer, sg.duration - sg.t_transfer) for sg in segments]
+        self._rest = tuple(self.rest_point.tolist())
 
     def segment_index(self, t: float) -> int:
         """Index of the segment active at plan time ``t`` [s] (O(log n)); clamped to the ends.
@@ -134,11 +154,15 @@ class CpReference:
 
     def xi_d(self, t: float) -> NDArray[np.float64]:
         """Reference CP xi_d(t) [m] (eq. 9); xi_ini,0 before t = 0, rest point after the end."""
+        return np.array(self._xi_d_xy(t))
+
+    def _xi_d_xy(self, t: float) -> tuple[float, float]:
+        """:meth:`xi_d` as a float pair (scalar fast path, same operations as (9))."""
         i = self.segment_index(t)
         if i == len(self._starts) - 1:
-            return self.rest_point.copy()
+            return self._rest
         tau = t - self._starts[i]
-        return self.xi_in_segment(i, tau if tau > 0.0 else 0.0)
+        return _forward_xy(*self._units[i], self.omega, tau if tau > 0.0 else 0.0)
 
     def xi_target(self, t: float, t_ech: float) -> NDArray[np.float64]:
         """Target CP xi_target(t) = xi_d(t + T_ech) [m] (eq. 10); may lie in the next segment."""

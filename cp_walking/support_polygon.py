@@ -40,15 +40,19 @@ def sole_corners(x: float, y: float, yaw: float, length: float, width: float) ->
     """
     half_l = 0.5 * require_positive("length", length)
     half_w = 0.5 * require_positive("width", width)
-    c, s = math.cos(yaw), math.sin(yaw)
-    local = ((half_l, -half_w), (half_l, half_w), (-half_l, half_w), (-half_l, -half_w))
-    out = np.empty((4, 2))
-    for i, (lx, ly) in enumerate(local):
-        out[i, 0] = x + c * lx - s * ly
-        out[i, 1] = y + s * lx + c * ly
+    out = np.array(_corners(x, y, yaw, half_l, half_w))
     if not np.all(np.isfinite(out)):
         require_finite("sole pose (x, y, yaw)", (x, y, yaw))
     return out
+
+
+def _corners(x: float, y: float, yaw: float, half_l: float,
+             half_w: float) -> list[tuple[float, float]]:
+    """The four CCW sole corners as float pairs (no checks; shared by the fast path)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [(x + c * lx - s * ly, y + s * lx + c * ly)
+            for lx, ly in ((half_l, -half_w), (half_l, half_w), (-half_l, half_w),
+                           (-half_l, -half_w))]
 
 
 def _cross(o: tuple, a: tuple, b: tuple) -> float:
@@ -66,9 +70,14 @@ def convex_hull(points: ArrayLike) -> NDArray[np.float64]:
         return np.empty((0, 2))
     if pts.ndim != 2 or pts.shape[1] != 2:
         raise ValueError(f"points must have shape (N, 2), got {pts.shape}")
-    uniq = sorted(set(map(tuple, pts.tolist())))
+    return np.array(_hull(pts.tolist()), dtype=float).reshape(-1, 2)
+
+
+def _hull(points: list) -> list[tuple]:
+    """Andrew's monotone chain on float pairs (see :func:`convex_hull`), CCW vertex tuples."""
+    uniq = sorted(set(map(tuple, points)))
     if len(uniq) < 3:
-        return np.array(uniq, dtype=float).reshape(-1, 2)
+        return uniq
     lower: list[tuple] = []
     for p in uniq:
         while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0.0:
@@ -79,8 +88,7 @@ def convex_hull(points: ArrayLike) -> NDArray[np.float64]:
         while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0.0:
             upper.pop()
         upper.append(p)
-    hull = lower[:-1] + upper[:-1]
-    return np.array(hull, dtype=float).reshape(-1, 2)
+    return lower[:-1] + upper[:-1]
 
 
 def support_polygon(
@@ -95,18 +103,26 @@ def support_polygon(
     ``left_pose``/``right_pose`` are sole poses ``(x, y, yaw)`` (m, m, rad); sole size
     ``length`` x ``width`` m.
     """
-    corners = []
-    if contact_state.left:
-        lx, ly, lyaw = require_finite("left_pose", left_pose).tolist()
-        corners.append(sole_corners(lx, ly, lyaw, length, width))
-    if contact_state.right:
-        rx, ry, ryaw = require_finite("right_pose", right_pose).tolist()
-        corners.append(sole_corners(rx, ry, ryaw, length, width))
-    if not corners:
+    left = require_finite("left_pose", left_pose).tolist() if contact_state.left else None
+    right = require_finite("right_pose", right_pose).tolist() if contact_state.right else None
+    if left is None and right is None:
         return np.empty((0, 2))
-    if len(corners) == 1:
-        return corners[0]  # a rectangle is already its own CCW hull
-    return convex_hull(np.vstack(corners))
+    verts = _support_vertices(left, right, 0.5 * require_positive("length", length),
+                              0.5 * require_positive("width", width))
+    return np.array(verts, dtype=float).reshape(-1, 2)
+
+
+def _support_vertices(left: list[float] | None, right: list[float] | None, half_l: float,
+                      half_w: float) -> list[tuple[float, float]]:
+    """CCW support polygon vertices of the soles in contact (pose (x, y, yaw) or None).
+
+    Fast path of :func:`support_polygon` for finite poses; same vertices, as float pairs.
+    """
+    if left is None:
+        return [] if right is None else _corners(*right, half_l, half_w)
+    if right is None:
+        return _corners(*left, half_l, half_w)  # a rectangle is already its own CCW hull
+    return _hull(_corners(*left, half_l, half_w) + _corners(*right, half_l, half_w))
 
 
 def _nearest_on_boundary(
@@ -182,7 +198,11 @@ def point_in_polygon(point: ArrayLike, polygon: ArrayLike, tol: float = 1e-9) ->
     points within ``tol`` of it.
     """
     px, py = _xy(point)
-    verts = _as_polygon(polygon)
+    return _contains(px, py, _as_polygon(polygon), tol)
+
+
+def _contains(px: float, py: float, verts: list, tol: float = 1e-9) -> bool:
+    """:func:`point_in_polygon` of a finite point on non-empty float vertices."""
     area2 = _signed_area2(verts) if len(verts) >= 3 else 0.0
     if abs(area2) > _AREA_EPS:
         return _inside_convex(px, py, verts, 1.0 if area2 > 0.0 else -1.0, tol)
@@ -200,7 +220,11 @@ def project_onto_polygon(
     are handled; an empty polygon (no contact) raises ``ValueError``.
     """
     px, py = _xy(point)
-    verts = _as_polygon(polygon)
+    return _project(px, py, _as_polygon(polygon), tol)
+
+
+def _project(px: float, py: float, verts: list, tol: float = 1e-9) -> ProjectionResult:
+    """:func:`project_onto_polygon` of a finite point on non-empty float vertices."""
     area2 = _signed_area2(verts) if len(verts) >= 3 else 0.0
     if abs(area2) > _AREA_EPS:
         if _inside_convex(px, py, verts, 1.0 if area2 > 0.0 else -1.0, tol):
