@@ -92,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     from cp_walking.launch_graph import add_parser as add_launch_parser
 
     add_launch_parser(sub, str(DEFAULT_PLAN), str(DEFAULT_PARAMS_FILE))
+    from cp_walking.bench import add_parser as add_bench_parser
+
+    add_bench_parser(sub)
     from cp_walking.bags.cli import add_parsers as add_bag_parsers
 
     add_bag_parsers(sub)

@@ -1,0 +1,275 @@
+"""``cp-walking bench``: the 1 kHz loop's costs and the control quality, in one run.
+
+Measures, side by side on the same (shared, noisy) machine: per-stage core compute on recorded
+sensor frames, the in-process real-time factor, its scaling with the plan length, the ROS graph
+in lockstep (RTF, CPU per node, sensor->command latency) and in real time (rate, period jitter,
+latency, unanswered ticks), the recording overhead, and the walk quality of ``run_walk`` per
+plan and CP law (eqs. (5) LIP and (17)-(18) extended). Prints figures; asserts nothing.
+Times in us (1 tick = 1000 us), RTF = sim seconds per wall second.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cp_walking.footsteps import FootstepPlan, load_plan, straight_plan
+from cp_walking.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
+from cp_walking.sensors import TICK_NS, SensorFrame, stamp_to_seconds
+
+PLANS = ("paper_plan.yaml", "plan_long_30cm.yaml", "plan_turn_15deg.yaml")
+CONTROLLERS = ("lip", "extended")
+STAGES = ("estimator", "cp_reference", "cp_law_projection", "admittance", "kinematics")
+QUALITY_KEYS = ("fell", "steps_completed", "steps_planned", "cp_error_mean_abs_x_mm",
+                "cp_error_mean_abs_y_mm", "cp_error_max_abs_x_mm", "cp_error_max_abs_y_mm",
+                "zmp_in_support_fraction")
+PERIOD_US = 1000.0
+
+
+def _stats(us: np.ndarray) -> dict[str, float]:
+    return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99))}
+
+
+def _sim_for(stages: Any):  # noqa: ANN202
+    from sim_bridge.physics import BipedSim
+
+    sim = BipedSim()
+    q0 = stages.q_full_init
+    sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
+    return sim
+
+
+def closed_loop(plan: FootstepPlan, controller: str, n: int,
+                frames: list[SensorFrame] | None = None) -> dict[str, float]:
+    """Run the in-process loop (sensors, three stages, physics) for ``n`` ticks.
+
+    Returns the RTF and the stage compute per tick [us]; appends the sensor frames to
+    ``frames`` when given (for :func:`core_timing`)."""
+    from cp_walking.walking_loop import build_stages
+    from sim_bridge.sensor_frame import read_sensor_frame
+
+    st = build_stages(plan, DEFAULT_PARAMS_FILE, controller)
+    sim = _sim_for(st)
+    comp = np.zeros(n)
+    pc = time.perf_counter_ns
+    t0 = pc()
+    for k in range(n):
+        frame = read_sensor_frame(sim, stamp_to_seconds(k * TICK_NS))
+        if frames is not None:
+            frames.append(frame)
+        a = pc()
+        s = st.estimator.update(frame)
+        wb = st.whole_body.update(s, st.cp.update(s))
+        comp[k] = (pc() - a) * 1e-3
+        sim.step(wb.joints)
+    wall = (pc() - t0) * 1e-9
+    return {"rtf": n * TICK_NS * 1e-9 / wall, "compute_us_median": float(np.median(comp)),
+            "compute_us_p99": float(np.percentile(comp, 99))}
+
+
+def _timed(fn: Callable, acc: list[int]) -> Callable:
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        t = time.perf_counter_ns()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            acc[0] += time.perf_counter_ns() - t
+    return wrapper
+
+
+def core_timing(plan: FootstepPlan, controller: str,
+                frames: list[SensorFrame]) -> dict[str, dict[str, float]]:
+    """Per-stage compute [us] of fresh stages replaying ``frames`` (bench-only wrappers: the
+    CP reference (9)-(10) and the IK are timed by wrapping their instance methods)."""
+    from cp_walking.walking_loop import build_stages
+
+    st = build_stages(plan, DEFAULT_PARAMS_FILE, controller)
+    ref_acc, ik_acc = [0], [0]
+    ref = st.cp.reference
+    for name in ("xi_d", "xi_target", "segment_index"):
+        object.__setattr__(ref, name, _timed(getattr(ref, name), ref_acc))
+    st.whole_body.ik.solve = _timed(st.whole_body.ik.solve, ik_acc)
+    out = {k: np.zeros(len(frames)) for k in (*STAGES, "total")}
+    pc = time.perf_counter_ns
+    for i, frame in enumerate(frames):
+        ref_acc[0] = ik_acc[0] = 0
+        a = pc()
+        s = st.estimator.update(frame)
+        b = pc()
+        c = st.cp.update(s)
+        d = pc()
+        st.whole_body.update(s, c)
+        e = pc()
+        out["estimator"][i] = b - a
+        out["cp_reference"][i] = ref_acc[0]
+        out["cp_law_projection"][i] = d - b - ref_acc[0]
+        out["kinematics"][i] = ik_acc[0]
+        out["admittance"][i] = e - d - ik_acc[0]
+        out["total"][i] = e - a
+    return {k: {**_stats(v * 1e-3), "fraction_of_period": float(np.median(v) * 1e-3
+                                                                / PERIOD_US)}
+            for k, v in out.items()}
+
+
+def graph_run(mode: str, duration: float, record: str | None = None) -> dict[str, Any]:
+    """One ``run_launch`` of the paper plan; its bridge statistics and CPU per node."""
+    from cp_walking.launch_graph import run_launch
+
+    res = run_launch(CONFIG_DIR / "paper_plan.yaml", "extended", mode, duration,
+                     record=record, progress=False, domain_id=80 + os.getpid() % 15)
+    m = res.metrics or {}
+    return {"code": res.code, "message": res.message, "stats": m.get("sim_bridge", {}),
+            "cpu_percent": m.get("cpu_percent", {}), "fell": m.get("fell")}
+
+
+def quality(plans: tuple[str, ...] = PLANS) -> list[dict[str, Any]]:
+    """``run_walk`` metrics per plan (file in config/) and controller (whole walks)."""
+    from cp_walking.walking_loop import run_walk
+
+    rows = []
+    for name in plans:
+        plan = load_plan(CONFIG_DIR / name)
+        for ctrl in CONTROLLERS:
+            t = time.perf_counter()
+            m = run_walk(plan, ctrl).metrics
+            rows.append({"plan": name, "controller": ctrl,
+                         **{k: m.get(k) for k in QUALITY_KEYS},
+                         "wall_s": time.perf_counter() - t})
+    return rows
+
+
+def run_bench(quick: bool = False, skip_graph: bool = False,
+              say: Callable[[str], None] = print, tiny: bool = False) -> dict[str, Any]:
+    """All measurements; returns the JSON document (see the module docstring).
+
+    ``tiny`` (tests only): a few ticks and the paper plan's quality only."""
+    n_core = 50 if tiny else 1500 if quick else 6000
+    n_scale = 20 if tiny else 300 if quick else 2000
+    dur = 1.5 if quick else 5.0
+    paper = load_plan(CONFIG_DIR / "paper_plan.yaml")
+    out: dict[str, Any] = {"quick": quick, "cpus": os.cpu_count(),
+                           "load_avg_1min": os.getloadavg()[0]}
+    say(f"core: recording {n_core} sensor frames of the paper plan (extended)")
+    frames: list[SensorFrame] = []
+    loop = closed_loop(paper, "extended", n_core, frames)
+    core = core_timing(paper, "extended", frames)
+    out["core_stages_us"] = core
+    out["core_tick_us_median"] = core["total"]["median"]
+    out["core_tick_us_p99"] = core["total"]["p99"]
+    out["inprocess_rtf"] = loop["rtf"]
+    say("scaling: straight plans of 10, 100 and 1000 steps")
+    out["scaling"] = []
+    for n_steps in (10, 100, 1000):
+        r = closed_loop(straight_plan(n_steps, 0.1, 0.8), "extended", n_scale)
+        out["scaling"].append({"steps": n_steps, "ticks": n_scale, **r})
+    out["graph_lockstep_rtf"] = out["realtime_rate_hz"] = None
+    out["realtime_latency_us_median"] = out["realtime_latency_us_p99"] = None
+    out["record_overhead_fraction"] = None
+    if not skip_graph:
+        say(f"graph: lockstep, {dur} s")
+        lock = graph_run("lockstep", dur)
+        ls = lock["stats"]
+        out["graph_lockstep"] = lock
+        out["graph_lockstep_rtf"] = ls.get("real_time_factor")
+        if ls.get("latency_median_ms") is not None:
+            out["graph_lockstep_latency_us_median"] = 1e3 * ls["latency_median_ms"]
+            out["graph_lockstep_per_hop_us"] = 1e3 * ls["latency_median_ms"] / 4
+        say(f"graph: realtime, {dur} s")
+        rt = graph_run("realtime", dur)
+        rs = rt["stats"]
+        out["graph_realtime"] = rt
+        out["realtime_rate_hz"] = rs.get("rate_hz")
+        if rs.get("latency_median_ms") is not None:
+            out["realtime_latency_us_median"] = 1e3 * rs["latency_median_ms"]
+            out["realtime_latency_us_p99"] = 1e3 * rs["latency_p99_ms"]
+        out["realtime_jitter_us_p99"] = rs.get("period_jitter_us_p99")
+        out["realtime_unanswered_ticks"] = rs.get("unanswered")
+        out["realtime_overruns"] = rs.get("overruns")
+        say(f"graph: lockstep with --record, {dur} s")
+        with tempfile.TemporaryDirectory(prefix="cp_walking_bench_") as tmp:
+            rec = graph_run("lockstep", dur, record=str(Path(tmp) / "bag"))
+        rtf_rec = rec["stats"].get("real_time_factor")
+        out["graph_lockstep_record"] = rec
+        if rec["code"] == 0 and rtf_rec and out["graph_lockstep_rtf"]:
+            out["record_overhead_fraction"] = 1.0 - rtf_rec / out["graph_lockstep_rtf"]
+        else:
+            out["record_overhead_reason"] = f"recording run failed: {rec['message']}"
+    else:
+        out["graph_skipped_reason"] = "--no-graph"
+    say("quality: run_walk per plan and controller")
+    out["quality"] = quality(PLANS[:1] if tiny else PLANS)
+    return out
+
+
+def _row(cells: list[str], widths: list[int]) -> str:
+    return "  ".join(c.rjust(w) for c, w in zip(cells, widths, strict=True))
+
+
+def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
+    """The bench document as plain text tables."""
+    def f(v: Any, nd: int = 1) -> str:
+        return "-" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
+
+    p = lambda s="": print(s, file=file)  # noqa: E731
+    p(f"core tick (paper plan, extended, {r['quick'] and 'quick' or 'full'}), us:")
+    w = [18, 8, 8, 9]
+    p(_row(["stage", "median", "p99", "% period"], w))
+    for k, v in r["core_stages_us"].items():
+        p(_row([k, f(v["median"]), f(v["p99"]), f(100 * v["fraction_of_period"])], w))
+    p()
+    p(_row(["steps", "ticks", "us/tick", "p99", "RTF"], [6, 6, 8, 8, 6]))
+    for s in r["scaling"]:
+        p(_row([str(s["steps"]), str(s["ticks"]), f(s["compute_us_median"]),
+                f(s["compute_us_p99"]), f(s["rtf"], 2)], [6, 6, 8, 8, 6]))
+    p()
+    keys = ("core_tick_us_median", "core_tick_us_p99", "inprocess_rtf", "graph_lockstep_rtf",
+            "graph_lockstep_latency_us_median", "graph_lockstep_per_hop_us", "realtime_rate_hz",
+            "realtime_jitter_us_p99", "realtime_latency_us_median", "realtime_latency_us_p99",
+            "realtime_unanswered_ticks", "realtime_overruns", "record_overhead_fraction")
+    for k in keys:
+        p(f"{k:34s} {f(r.get(k), 3)}")
+    if r.get("record_overhead_reason"):
+        p(f"{'':34s} ({r['record_overhead_reason']})")
+    for name in ("graph_lockstep", "graph_realtime"):
+        if name in r:
+            cpu = ", ".join(f"{n} {v:.0f}%" for n, v in r[name]["cpu_percent"].items())
+            p(f"CPU per node ({name}): {cpu}")
+    p()
+    qk = ["plan", "controller", "fell", "steps", "mean|ex|", "mean|ey|", "max|ex|", "max|ey|",
+          "ZMP in SP"]
+    w = [22, 10, 5, 6, 9, 9, 9, 9, 9]
+    p(_row(qk, w))
+    for q in r["quality"]:
+        p(_row([q["plan"], q["controller"], "yes" if q["fell"] else "no",
+                f"{q['steps_completed']}/{q['steps_planned']}",
+                f(q["cp_error_mean_abs_x_mm"]), f(q["cp_error_mean_abs_y_mm"]),
+                f(q["cp_error_max_abs_x_mm"]), f(q["cp_error_max_abs_y_mm"]),
+                f(q["zmp_in_support_fraction"], 3)], w))
+
+
+def cmd_bench(args: Any) -> int:
+    """CLI handler of ``cp-walking bench``."""
+    r = run_bench(args.quick, args.no_graph,
+                  say=lambda s: print(f"[bench] {s}", file=sys.stderr, flush=True))
+    print_report(r)
+    if args.json:
+        Path(args.json).write_text(json.dumps(r, indent=2, default=float) + "\n")
+    return 0
+
+
+def add_parser(sub: Any) -> None:
+    """Register the ``bench`` subcommand on an argparse subparsers object."""
+    p = sub.add_parser("bench", help="measure the 1 kHz loop (core, in-process, ROS graph) "
+                       "and the walk quality")
+    p.add_argument("--quick", action="store_true", help="short runs (under ~2 minutes)")
+    p.add_argument("--no-graph", action="store_true", help="skip the ROS graph runs")
+    p.add_argument("--json", metavar="OUT.json", help="write the results as JSON here")
+    p.set_defaults(func=cmd_bench)
