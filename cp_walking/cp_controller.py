@@ -6,7 +6,6 @@ loop, so both produce the same desired ZMP from the same estimated state.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,9 +17,9 @@ from cp_walking.footsteps import FootstepPlan
 from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.lip import omega as lip_omega
 from cp_walking.params import ParamSpec
-from cp_walking.state import CpCommand, EstimatedState
+from cp_walking.state import CpCommand, EstimatedState, check_state
 from cp_walking.support_polygon import _project, _support_vertices
-from cp_walking.validation import require_finite, require_finite_scalar, require_positive
+from cp_walking.validation import require_positive
 
 LIP = "lip"
 EXTENDED = "extended"
@@ -134,22 +133,3 @@ class CpControllerStage:
         return CpCommand(state.t, np.array(xi_d), np.array(xi_target), np.array(p_d), p_p,
                          projected, ref.segment_index(tp))
 
-
-def check_state(state: EstimatedState) -> None:
-    """Raise :class:`NonFiniteInputError` naming the first non-finite field of ``state``.
-
-    Cheap when all are finite (one sum of squares), so every stage can afford it per tick.
-    """
-    acc = float(state.t) ** 2 + float(state.z_ddot) ** 2 + float(state.omega) ** 2
-    for name in _STATE_VECTORS:
-        v = getattr(state, name)
-        acc += float(v.dot(v))
-    if not math.isfinite(acc):
-        for name in ("t", "z_ddot", "omega"):
-            require_finite_scalar(f"state.{name}", getattr(state, name))
-        for name in _STATE_VECTORS:
-            require_finite(f"state.{name}", getattr(state, name))
-
-
-_STATE_VECTORS = ("com", "com_vel", "cp", "zmp", "force", "moment_terms", "left_foot",
-                  "right_foot")

@@ -73,7 +73,7 @@ class IKResult:
 def rot_z(yaw: float) -> NDArray[np.float64]:
     """Rotation matrix (3, 3) about world z by ``yaw`` (rad)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
 
 class WholeBodyIK:
@@ -117,6 +117,8 @@ class WholeBodyIK:
         self._M_l = pin.SE3.Identity()
         self._M_r = pin.SE3.Identity()
         self._M_p = pin.SE3.Identity()
+        self._yaws = (math.nan,) * 3  # yaws of the three target rotations (NaN: not set yet)
+        self._abs_e = np.zeros(NV)
         self._lo = m.lowerPositionLimit.copy()
         self._hi = m.upperPositionLimit.copy()
         self._lo[:7] = -np.inf
@@ -148,31 +150,35 @@ class WholeBodyIK:
         left_yaw, right_yaw, pelvis_yaw: yaw angles (rad); feet flat, pelvis level.
         q_warm: previous full pinocchio q (19,) used as the starting point.
         """
-        yaws = (left_yaw, right_yaw, pelvis_yaw)
-        flat = np.concatenate((com, left_pos, right_pos, yaws, q_warm))
-        if flat.shape != (31,):
+        com_des = np.array(com, dtype=float)
+        lp = np.array(left_pos, dtype=float)
+        rp = np.array(right_pos, dtype=float)
+        q = np.array(q_warm, dtype=float)  # own copy: it is integrated in place
+        yaws = (float(left_yaw), float(right_yaw), float(pelvis_yaw))
+        if com_des.shape != (3,) or lp.shape != (3,) or rp.shape != (3,) or q.shape != (19,):
             raise ValueError("com/left_pos/right_pos must be (3,), q_warm (19,)")
-        if not np.isfinite(flat).all():
+        acc = (float(com_des.dot(com_des)) + float(lp.dot(lp)) + float(rp.dot(rp))
+               + float(q.dot(q)) + yaws[0] * yaws[0] + yaws[1] * yaws[1] + yaws[2] * yaws[2])
+        if not math.isfinite(acc):  # cheap check; name the quantity on failure
             for name, v in (
-                ("com", com),
-                ("left_pos", left_pos),
-                ("right_pos", right_pos),
-                ("yaws", flat[9:12]),
-                ("q_warm", q_warm),
+                ("com", com_des),
+                ("left_pos", lp),
+                ("right_pos", rp),
+                ("yaws", yaws),
+                ("q_warm", q),
             ):
                 require_finite(name, v)
-        self._M_l.rotation = rot_z(flat[9])
-        self._M_l.translation = flat[3:6]
-        self._M_r.rotation = rot_z(flat[10])
-        self._M_r.translation = flat[6:9]
-        self._M_p.rotation = rot_z(flat[11])
-        com_des = flat[0:3]
-        q = flat[12:]
+        for k, target in enumerate((self._M_l, self._M_r, self._M_p)):
+            if yaws[k] != self._yaws[k]:  # targets keep their yaw for many ticks
+                target.rotation = rot_z(yaws[k])
+        self._yaws = yaws
+        self._M_l.translation = lp
+        self._M_r.translation = rp
         m, d = self.robot.model, self._data
         J, e, tol, JJt = self._J, self._e, self._tol, self._JJt
         self._errors(pin.centerOfMass(m, d, q, False), com_des)  # FK + CoM, then errors
         it = 0
-        while it < self.max_iterations and not (np.abs(e) < tol).all():
+        while it < self.max_iterations and not self._within(e, tol):
             pin.computeJointJacobians(m, d)  # reuses the placements of centerOfMass
             J[0:3] = pin.jacobianCenterOfMass(m, d, False)
             J[3:9] = pin.getFrameJacobian(m, d, self._sole_l, _LOCAL)
@@ -186,10 +192,10 @@ class WholeBodyIK:
             if step > self.max_step:
                 dv *= self.max_step / step
             q = pin.integrate(m, q, dv)
-            np.clip(q, self._lo, self._hi, out=q)
+            np.minimum(np.maximum(q, self._lo, out=q), self._hi, out=q)  # = np.clip
             it += 1
             self._errors(pin.centerOfMass(m, d, q, False), com_des)
-        converged = bool((np.abs(e) < tol).all())
+        converged = self._within(e, tol)
         reason = "" if converged else self._diagnose(q)
         return IKResult(
             joints=q[7:].copy(),
@@ -200,6 +206,11 @@ class WholeBodyIK:
             reachable=converged or not reason.startswith(_UNREACHABLE),
             reason=reason,
         )
+
+    def _within(self, e: NDArray[np.float64], tol: NDArray[np.float64]) -> bool:
+        """All |e_i| < tol_i (NaN fails), i.e. ``(np.abs(e) < tol).all()`` at less cost."""
+        a = np.absolute(e, out=self._abs_e)
+        return np.count_nonzero(a < tol) == NV
 
     def _diagnose(self, q: NDArray[np.float64]) -> str:
         """Why the solve did not converge: a straight leg, a joint limit, or too few steps."""

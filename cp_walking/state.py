@@ -6,12 +6,13 @@ Each record has a fixed field layout (``FIELDS``) so it can travel as one labell
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from cp_walking.contact import ContactState
-from cp_walking.validation import require_finite
+from cp_walking.validation import require_finite, require_finite_scalar
 
 #: ContactState <-> float code in the flattened state vector.
 CONTACT_CODES = {ContactState.NONE: 0, ContactState.LEFT: 1, ContactState.RIGHT: 2,
@@ -162,3 +163,24 @@ class CpCommand:
             zmp_desired=a[s["zmp_desired"]].copy(), zmp_projected=a[s["zmp_projected"]].copy(),
             projected=bool(a[s["projected"]][0] > 0.5), segment=int(round(a[s["segment"]][0])),
         )
+
+
+def check_state(state: EstimatedState) -> None:
+    """Raise :class:`NonFiniteInputError` naming the first non-finite field of ``state``.
+
+    Cheap when all are finite (one sum of squares), so every stage can afford it per tick.
+    """
+    t, zdd, w = float(state.t), float(state.z_ddot), float(state.omega)
+    acc = t * t + zdd * zdd + w * w  # overflows to inf (not an error) for huge values
+    for name in _STATE_VECTORS:
+        v = np.asarray(getattr(state, name), dtype=float)
+        acc += float(v.dot(v))
+    if not math.isfinite(acc):
+        for name in ("t", "z_ddot", "omega"):
+            require_finite_scalar(f"state.{name}", getattr(state, name))
+        for name in _STATE_VECTORS:
+            require_finite(f"state.{name}", getattr(state, name))
+
+
+_STATE_VECTORS = ("com", "com_vel", "cp", "zmp", "force", "moment_terms", "left_foot",
+                  "right_foot")

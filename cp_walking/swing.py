@@ -62,16 +62,17 @@ def swing_foot_pose(
     Yaw takes the short way round (the difference is wrapped to [-pi, pi)).
     """
     a, b, s, h = _check(start_xy_yaw, end_xy_yaw, s, lift_height)
+    x, y, z, yaw = _swing_pose(*a.tolist(), *b.tolist(), s, h)
+    return np.array([x, y, z]), yaw
+
+
+def _swing_pose(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: float,
+                s: float, h: float) -> tuple[float, float, float, float]:
+    """(x, y, z, yaw) of :func:`swing_foot_pose` on checked floats (1 kHz fast path)."""
     bl, _ = _blend(s)
-    dyaw = _wrap(b[2] - a[2])
-    pos = np.array(
-        [
-            a[0] + bl * (b[0] - a[0]),
-            a[1] + bl * (b[1] - a[1]),
-            0.5 * h * (1.0 - math.cos(2.0 * math.pi * s)),
-        ]
-    )
-    return pos, float(a[2] + bl * dyaw)
+    dyaw = _wrap(byaw - ayaw)
+    return (ax + bl * (bx - ax), ay + bl * (by - ay),
+            0.5 * h * (1.0 - math.cos(2.0 * math.pi * s)), ayaw + bl * dyaw)
 
 
 def swing_foot_sample(

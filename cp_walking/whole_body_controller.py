@@ -24,8 +24,9 @@ from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.kinematics import WholeBodyIK
 from cp_walking.params import ParamSpec
 from cp_walking.robot_model import RobotModel
-from cp_walking.state import CpCommand, EstimatedState
-from cp_walking.swing import swing_foot_pose
+from cp_walking.state import CpCommand, EstimatedState, check_state
+from cp_walking.swing import _swing_pose
+from cp_walking.validation import require_finite, require_positive
 from cp_walking.zmp_admittance import ZmpAdmittance
 
 WHOLE_BODY_PARAMS = (
@@ -169,17 +170,18 @@ class WholeBodyStage:
             self._landed.add(step.index)
             self._grounded[side] = est[side].copy()
             return self._grounded["left"], self._grounded["right"]
-        end = (step.swing_to.x, step.swing_to.y, step.swing_to.yaw)
-        pos, yaw = swing_foot_pose((start[0], start[1], start[3]), end, s,
-                                   self.config.swing_height)
+        to = step.swing_to
+        sx, sy, sz, syaw = start.tolist()
+        px, py, pz, yaw = _swing_pose(sx, sy, syaw, to.x, to.y, to.yaw, s,
+                                      self.config.swing_height)
         # Final approach at touchdown_speed (a stiff position-controlled leg must not hit the
         # ground fast: the ground height is only known to a few mm), continued as a ground
         # search below the expected ground if the touch-down is late.
-        z = start[2] * (1.0 - s) + pos[2]
+        z = sz * (1.0 - s) + pz
         if s >= 0.5:  # descending half: never faster than touchdown_speed near the ground
             approach = self.config.touchdown_speed * (t_land - tp)
             z = max(z, approach, -self.config.touchdown_depth)
-        poses[side] = np.array((pos[0], pos[1], z, yaw))
+        poses[side] = np.array((px, py, z, yaw))
         return poses["left"], poses["right"]
 
     @staticmethod
@@ -190,28 +192,39 @@ class WholeBodyStage:
     def update(self, state: EstimatedState, cmd: CpCommand) -> WholeBodyCommand:
         """One tick: (21)-(22) -> CoM target; gait -> feet targets; IK -> joint commands."""
         c = self.config
+        check_state(state)
+        zp = cmd.zmp_projected
+        if not math.isfinite(float(zp.dot(zp))):
+            require_finite("cp_command.zmp_projected", zp)
         if not self._started:
             self.admittance.reset(state.com[:2], (0.0, 0.0))
-            self._zmp_filtered = np.array(cmd.zmp_projected, dtype=float)
+            self._zmp_filtered = np.array(zp, dtype=float)
             self._started = True
+        com = state.com.tolist()
         if c.controller == LIP:
             fz = self.mass * self.g
             z = c.com_height
-            moment = None
+            mx = my = 0.0
         else:
             fz = float(state.force[2])
-            z = float(state.com[2])
-            moment = state.moment_terms
+            z = com[2]
+            mx, my = state.moment_terms.tolist()
+            if not z > 0.0:
+                require_positive("com_height", z)
         # first-order filter of the projected ZMP (see ``zmp_filter_time``)
-        self._zmp_filtered += self._zmp_alpha * (cmd.zmp_projected - self._zmp_filtered)
-        x_d, v_d, _ = self.admittance.update(
-            state.zmp, self._zmp_filtered, state.com[:2], z, fz, moment,
-            in_contact=state.zmp_valid)
+        self._zmp_filtered += self._zmp_alpha * (zp - self._zmp_filtered)
+        pdx, pdy = self._zmp_filtered.tolist()
+        px, py = state.zmp.tolist()
+        adm = self.admittance
+        holding = adm._step(px, py, pdx, pdy, com[0], com[1], z, fz, mx, my, state.zmp_valid)
+        xd, yd = adm._x
+        v_d = np.zeros(2) if holding else np.array(adm._v)
         tp = state.t - c.walk_start_time
         left, right = self._feet_targets(state, tp)
-        com_target = np.array((x_d[0], x_d[1], c.com_height))
-        res = self.ik.solve(com_target, left[:3], float(left[3]), right[:3], float(right[3]),
-                            _angle_mean(float(left[3]), float(right[3])), self._q)
+        com_target = np.array((xd, yd, c.com_height))
+        ll, rr = left.tolist(), right.tolist()
+        res = self.ik.solve(com_target, left[:3], ll[3], right[:3], rr[3],
+                            _angle_mean(ll[3], rr[3]), self._q)
         self._q = res.q
         return WholeBodyCommand(res.joints, com_target, v_d, left, right, res.reachable,
                                 res.reason)

@@ -122,13 +122,19 @@ class ZmpAdmittance:
         z = require_positive("com_height", com_height)
         fz = require_finite_scalar("fz_total", fz_total)
         mx, my = (0.0, 0.0) if moment is None else _vec2("moment", moment)
+        if self._step(px, py, pdx, pdy, cx, cy, z, fz, mx, my, in_contact):
+            return np.array(self._x), np.zeros(2), np.zeros(2)
+        return np.array(self._x), np.array(self._v), np.array(self._a)
 
+    def _step(self, px: float, py: float, pdx: float, pdy: float, cx: float, cy: float,
+              z: float, fz: float, mx: float, my: float, in_contact: bool) -> bool:
+        """:meth:`update` on checked floats (z > 0); updates the state, True when holding."""
         if not in_contact or fz < self._min_fz:
             self.holding = True
             self.saturated = False
             self._v = [0.0, 0.0]
             self._a = [0.0, 0.0]
-            return np.array(self._x), np.zeros(2), np.zeros(2)
+            return True
         self.holding = False
 
         fb = self._k_f * fz / z  # (22) gain, 1/s^2
@@ -152,4 +158,4 @@ class ZmpAdmittance:
         self._v = [vx, vy]
         self._x = [self._x[0] + vx * dt, self._x[1] + vy * dt]
         self._a = [ax, ay]
-        return np.array(self._x), np.array(self._v), np.array(self._a)
+        return False
