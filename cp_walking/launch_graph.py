@@ -305,6 +305,12 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             now = time.monotonic()
             cpu = {nm: 100.0 * (_cpu_ticks(p.pid) - cpu0[nm][0]) / hz / (now - cpu0[nm][1])
                    for nm, p in group.procs.items() if nm in cpu0 and now > cpu0[nm][1]}
+            if rec is not None:
+                from cp_walking.nodes.messages import COM_COMMAND, CP_COMMAND, GROUND_TRUTH, STATE
+
+                rec.settle(dict(zip((STATE, CP_COMMAND, COM_COMMAND, GROUND_TRUTH),
+                                    (obs.count[k] for k in ("state", "cp", "com", "gt")),
+                                    strict=True)))
             result.exits = group.shutdown()
             if rec is not None:
                 result.exits += rec_group.shutdown(timeout=10.0)

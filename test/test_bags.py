@@ -97,7 +97,7 @@ def test_killed_writer_leaves_flushed_chunks_readable(tmp_path: Path) -> None:
     info = recover(bag)
     assert info.closed and sum(info.counts.values()) == committed
     assert _third_party_counts(bag) == (committed, committed)
-    assert "message_count: %d" % committed in (bag / "metadata.yaml").read_text()
+    assert f"message_count: {committed}" in (bag / "metadata.yaml").read_text()
 
 
 class _FullDisk(io.FileIO):

@@ -66,6 +66,7 @@ class LaunchRecording:
         params = {"output": str(self.bag_dir), "overwrite": str(self.overwrite).lower(),
                   "topics": "[" + ",".join(f"'{t}'" for t in GRAPH_TOPICS) + "]",
                   "stats_file": str(self.stats_file),
+                  "progress_file": str(self.tmp / "recorder_progress.json"),
                   "run_info": f"file:{info_file}"}
         proc = group.start("recorder", node_command(recorder_executable(), None, params))
         end = time.monotonic() + timeout
@@ -80,6 +81,26 @@ class LaunchRecording:
                 return
             time.sleep(0.05)
         raise RuntimeError(f"recorder did not subscribe to the graph topics within {timeout} s")
+
+    def settle(self, observed: dict[str, int], timeout: float = 5.0) -> None:
+        """Before the graph stops: wait until the recorder received at least ``observed``
+        messages per topic (what the launcher's observer got) and its counts stood still for
+        0.5 s, so reliable retransmissions reach it while the publishers still live."""
+        progress = self.tmp / "recorder_progress.json"
+        end = time.monotonic() + timeout
+        last: dict = {}
+        still_since = time.monotonic()
+        while time.monotonic() < end:
+            try:
+                now_counts = json.loads(progress.read_text())
+            except (OSError, ValueError):
+                now_counts = {}
+            if now_counts != last:
+                last, still_since = now_counts, time.monotonic()
+            elif all(now_counts.get(t, 0) >= n for t, n in observed.items()) \
+                    and time.monotonic() - still_since >= 0.5:
+                return
+            time.sleep(0.05)
 
     def finish(self, nodes: list[str]) -> dict:
         """After both groups shut down: recorded vs published per topic (+ totals, error)."""

@@ -61,6 +61,8 @@ RECORDER_PARAMS = (
               "controller, parameters of the run); 'file:PATH' reads it from PATH", default=""),
     ParamSpec("stats_file", str, "write the per-topic recorded counts as JSON here at exit",
               default=""),
+    ParamSpec("progress_file", str, "rewrite the per-topic received counts as JSON here "
+              "every 0.2 s (the launcher waits on it before stopping the graph)", default=""),
 )
 
 
@@ -154,12 +156,19 @@ class RecorderNode(LoopNode):
 
     def run(self) -> None:
         period = self.params["discovery_period"]
-        next_discovery = time.monotonic() + period
+        next_discovery = next_progress = time.monotonic() + period
+        progress = self.params["progress_file"]
         while not self.stop_requested and self.context.ok():
             self.lean.spin_once()
-            if time.monotonic() >= next_discovery:
+            now = time.monotonic()
+            if now >= next_discovery:
                 self._discover()
-                next_discovery = time.monotonic() + period
+                next_discovery = now + period
+            if progress and now >= next_progress:
+                tmp = Path(progress + ".tmp")
+                tmp.write_text(json.dumps(self.received))
+                tmp.replace(progress)
+                next_progress = now + 0.2
         self._drain()
         self._close()
 

@@ -225,8 +225,9 @@ def _check(group: object, deadline: float, what: str) -> None:
         raise RuntimeError(what)
 
 
-def print_result(res: RerunResult, file: object = sys.stdout) -> None:
+def print_result(res: RerunResult, file: object = None) -> None:
     """Table: topic, ticks compared, max |deviation|, worst tick, missing, extra."""
+    file = file or sys.stdout
     print(f"rerun {','.join(res.nodes)}: {res.ticks} ticks fed", file=file)  # type: ignore[arg-type]
     w = max(len(t) for t in res.topics)
     print(f"{'topic'.ljust(w)}  compared  max|dev|      worst tick  missing  extra", file=file)  # type: ignore[arg-type]

@@ -1,0 +1,192 @@
+"""Bags of a real lockstep graph run: nothing lost, readers agree, report == live metrics,
+rerun reproduces the outputs, recorder survives SIGINT/SIGTERM and SIGKILL (chunks kept)."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from cp_walking.bags.reader import deserialize, iter_raw, open_bag, recover
+from cp_walking.bags.report import report
+from cp_walking.bags.rerun import rerun
+from cp_walking.bags.topics import GRAPH_TOPICS
+from cp_walking.cli import main as cli_main
+from cp_walking.launch_graph import run_launch
+from cp_walking.launcher import ProcessGroup, node_command, ros_env
+from cp_walking.metrics import METRIC_KEYS
+from cp_walking.params import CONFIG_DIR
+
+DURATION = 1.0  # [s] of sim: 0.5 s standing + the first 0.5 s of the walk
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    bag = tmp_path_factory.mktemp("bags") / "walk"
+    res = run_launch(CONFIG_DIR / "paper_plan.yaml", duration=DURATION, record=str(bag),
+                     progress=False, domain_id=1 + (os.getpid() + 13) % 100)
+    assert res.code == 0, res.message
+    return bag, res.metrics
+
+
+def test_recorded_count_equals_published_count(recorded: tuple[Path, dict]) -> None:
+    bag, metrics = recorded
+    rec = metrics["recording"]
+    assert rec["recorder_exit_code"] == 0 and rec["error"] is None
+    n = int(round(DURATION * 1000))
+    for topic, c in rec["topics"].items():
+        assert c["published"] == c["recorded"], topic
+        # /clock runs at the bridge's clock_rate (may be below 1 kHz), the plan is latched
+        low = topic.endswith("footstep_plan") or topic == "/clock"
+        assert c["published"] >= (1 if low else n), topic
+    assert rec["lost_total"] == 0
+    info = open_bag(bag)
+    assert info.closed
+    assert {t: info.counts[t] for t in GRAPH_TOPICS} == {
+        t: c["recorded"] for t, c in rec["topics"].items()}
+
+
+def test_independent_readers_decode_the_same(recorded: tuple[Path, dict]) -> None:
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    bag, _ = recorded
+    info = open_bag(bag)
+    ours: dict[str, list] = {}
+    for raw in iter_raw(info):
+        ours.setdefault(raw.topic, []).append(deserialize(raw))
+    js_rb, st_rb, n_rb = [], [], 0
+    with AnyReader([bag]) as r:
+        for conn, _, data in r.messages():
+            msg = r.deserialize(data, conn.msgtype)
+            n_rb += 1
+            if conn.topic == "/joint_states":
+                js_rb.append((msg.header.stamp.sec, msg.header.stamp.nanosec,
+                              list(msg.name), np.asarray(msg.position)))
+            elif conn.topic == "/cp_walking/state":
+                st_rb.append((msg.layout.dim[0].label, np.asarray(msg.data)))
+    js_mc, imu_mc, n_mc = [], [], 0
+    for m in read_ros2_messages(str(info.files[0])):
+        n_mc += 1
+        if m.channel.topic == "/joint_states":
+            js_mc.append(np.asarray(m.ros_msg.velocity))
+        elif m.channel.topic == "/imu_sensor_broadcaster/imu":
+            o = m.ros_msg.orientation
+            imu_mc.append((o.w, o.x, o.y, o.z))
+    total = sum(len(v) for v in ours.values())
+    assert n_rb == n_mc == total
+    js = ours["/joint_states"]
+    assert [(m.header.stamp.sec, m.header.stamp.nanosec, list(m.name)) for m in js] == \
+        [x[:3] for x in js_rb]
+    assert all(np.array_equal(np.asarray(m.position), x[3]) for m, x in zip(js, js_rb,
+                                                                            strict=True))
+    assert all(np.array_equal(np.asarray(m.velocity), v) for m, v in zip(js, js_mc,
+                                                                         strict=True))
+    imu = ours["/imu_sensor_broadcaster/imu"]
+    assert [(m.orientation.w, m.orientation.x, m.orientation.y, m.orientation.z)
+            for m in imu] == imu_mc
+    st = ours["/cp_walking/state"]
+    assert all(m.layout.dim[0].label == x[0] and np.array_equal(np.asarray(m.data), x[1])
+               for m, x in zip(st, st_rb, strict=True))
+
+
+def _same(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a):
+        return math.isnan(b)
+    return a == b
+
+
+def test_report_metrics_equal_the_live_run(recorded: tuple[Path, dict], tmp_path: Path) -> None:
+    bag, live = recorded
+    metrics, log, run, _ = report(bag)
+    assert run.n == int(round(DURATION * 1000))
+    diff = [k for k in METRIC_KEYS if not _same(metrics[k], live[k])]
+    assert not diff, {k: (metrics[k], live[k]) for k in diff}
+    out, plot = tmp_path / "m.json", tmp_path / "r.png"
+    assert cli_main(["report", str(bag), "--metrics", str(out), "--plot", str(plot)]) == 0
+    for p in (plot, tmp_path / "r_zmp.png", tmp_path / "r_top.png"):
+        assert p.stat().st_size > 10_000
+
+
+def test_rerun_unchanged_nodes_reproduces_recorded_outputs(recorded: tuple[Path, dict]) -> None:
+    bag, _ = recorded
+    nodes = ["state_estimator", "cp_controller", "zmp_admittance_controller"]
+    res = rerun(open_bag(bag), nodes, domain_id=1 + (os.getpid() + 29) % 100)
+    n = int(round(DURATION * 1000))
+    assert set(res.topics) == {"/cp_walking/state", "/cp_walking/cp_command",
+                               "/joint_position_controller/commands",
+                               "/cp_walking/com_command"}
+    for d in res.topics.values():
+        assert d.compared >= n and d.missing == 0, d
+        assert d.max_dev == 0.0, d
+
+
+def test_rerun_detects_a_changed_controller(recorded: tuple[Path, dict], tmp_path: Path,
+                                            capsys: pytest.CaptureFixture) -> None:
+    bag, _ = recorded
+    params = yaml.safe_load((CONFIG_DIR / "cp_walking.yaml").read_text())
+    params["cp_controller"]["ros__parameters"]["t_ech"] = 0.12
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump(params))
+    code = cli_main(["replay", str(bag), "--rerun", "controller", "--params", str(changed),
+                     "--tolerance", "1e-9"])
+    out = capsys.readouterr().out
+    assert code == 1, out
+    line = next(s for s in out.splitlines() if s.startswith("/cp_walking/cp_command"))
+    assert float(line.split()[2]) > 1e-6
+
+
+def _recorder(group: ProcessGroup, name: str, out: Path, **params: str) -> None:
+    group.start(name, node_command([sys.executable, "-m", "cp_walking.bags.recorder_node"],
+                                   None, {"output": str(out), **params}))
+
+
+def test_recorder_closes_on_sigint_sigterm_and_survives_sigkill(recorded: tuple[Path, dict],
+                                                                tmp_path: Path) -> None:
+    bag, _ = recorded
+    src = open_bag(bag)
+    env = ros_env(1 + (os.getpid() + 71) % 100)
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    with ProcessGroup(env=env) as group:
+        _recorder(group, "a", a, discovery_period="0.1")
+        _recorder(group, "b", b, discovery_period="0.1", flush_period="0.05")
+        _recorder(group, "c", c, discovery_period="0.1")
+        time.sleep(1.0)
+        replay = subprocess.Popen([sys.executable, "-m", "cp_walking.cli", "replay", str(bag),
+                                   "--rate", "3", "--wait-subscribers", "30"], env=env)
+        b_file = b / "b_0.mcap"
+        t_end = time.monotonic() + 60
+        while (not b_file.exists() or b_file.stat().st_size < 200_000) \
+                and time.monotonic() < t_end:
+            time.sleep(0.01)
+        os.killpg(group.procs["b"].pid, signal.SIGKILL)
+        assert replay.wait(timeout=60) == 0
+        time.sleep(0.3)
+        os.killpg(group.procs["a"].pid, signal.SIGINT)
+        os.killpg(group.procs["c"].pid, signal.SIGTERM)
+        assert group.procs["a"].wait(timeout=20) == 0
+        assert group.procs["c"].wait(timeout=20) == 0
+        assert group.procs["b"].wait(timeout=5) == -signal.SIGKILL
+    for out in (a, c):  # closed properly: footer, summary, final metadata; nothing lost
+        info = open_bag(out)
+        assert info.closed and info.counts == src.counts
+        assert f"message_count: {sum(src.counts.values())}" in \
+            (out / "metadata.yaml").read_text()
+    killed = open_bag(b)
+    assert not killed.closed
+    n_b = sum(killed.counts.values())
+    assert 0 < n_b < sum(src.counts.values())
+    stamps = [deserialize(r).clock.nanosec for r in iter_raw(killed, ["/clock"])]
+    assert stamps == [deserialize(r).clock.nanosec for r in iter_raw(src, ["/clock"])][
+        :len(stamps)]  # the surviving messages are a prefix of what was published
+    info = recover(b)
+    assert info.closed and sum(info.counts.values()) == n_b
+    assert cli_main(["bag-recover", str(b)]) == 0  # idempotent
