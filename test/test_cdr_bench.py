@@ -13,7 +13,7 @@ from cp_walking.nodes import cdr
 from cp_walking.nodes.messages import RawSensorFrameAssembler, RawSensorMessages
 from cp_walking.nodes.ros_common import LabelError, LabelledLayout
 from cp_walking.robot_model import JOINT_NAMES
-from cp_walking.sensors import SensorFrame
+from cp_walking.sensors import TICK_NS, SensorFrame, stamp_to_seconds
 
 RNG = np.random.default_rng(1)
 
@@ -55,7 +55,7 @@ def test_f64_array_roundtrip_through_rclpy(label: str, n: int) -> None:
 
 def test_raw_sensor_messages_roundtrip_to_the_same_frame() -> None:
     n = len(JOINT_NAMES)
-    f = SensorFrame(0.123, RNG.normal(size=n), RNG.normal(size=n), np.array((0.9, 0.1, 0.2, 0.3)),
+    f = SensorFrame(stamp_to_seconds(123 * TICK_NS), RNG.normal(size=n), RNG.normal(size=n), np.array((0.9, 0.1, 0.2, 0.3)),
                     *(RNG.normal(size=3) for _ in range(6)))
     js, imu, lw, rw = RawSensorMessages(JOINT_NAMES).fill(123, f, RNG.normal(size=n))
     assert list(deserialize_message(js, JointState).name) == list(JOINT_NAMES)

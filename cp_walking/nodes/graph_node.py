@@ -27,7 +27,7 @@ class GraphNode(LoopNode):
         self.plan: FootstepPlan | None = None
         self._plan_text = ""
         self.create_subscription(String, FOOTSTEP_PLAN, self._on_plan_msg, LATCHED_QOS)
-        self.lean = LeanLoop(self, timeout_sec=0.1, on_timeout=self.on_idle)
+        self.lean = LeanLoop(self, timeout_sec=0.1, on_timeout=self.on_idle, conflate=True)
 
     def _on_plan_msg(self, msg: String) -> None:
         if self.plan is not None:

@@ -52,10 +52,11 @@ STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
-#: The graph's own topics (plan excepted): reliable, transient local, depth 100. A node that
-#: joins late (startup) still gets the tick it missed, so lockstep never loses tick 0; a
-#: reliable volatile subscriber (ros2_control, rviz) matches these writers too.
-GRAPH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+#: The graph's own topics (plan excepted): reliable, transient local, depth 1000 (1 s of ticks:
+#: an observer such as the launcher may lag the lockstep chain by that much without losing a
+#: sample). A node that joins late (startup) still gets the tick it missed, so lockstep never
+#: loses tick 0; a reliable volatile subscriber (ros2_control, rviz) matches these writers too.
+GRAPH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -237,8 +238,11 @@ class LeanLoop:
     """
 
     def __init__(self, node: LoopNode, *, timeout_sec: float = 0.1,
-                 on_timeout: Callable[[], None] | None = None) -> None:
+                 on_timeout: Callable[[], None] | None = None, conflate: bool = False) -> None:
         self.node = node
+        #: dispatch only the newest queued message of each subscription (a node that fell
+        #: behind in real-time mode skips to the latest tick; lockstep queues hold one)
+        self.conflate = conflate
         self.timeout_ns = int(round(timeout_sec * 1e9))
         self.on_timeout = on_timeout
         self._built = False
@@ -271,6 +275,9 @@ class LeanLoop:
         for handle, pointer, msg_type, raw, callback in self._subs:
             if pointer in ready:
                 info = handle.take_message(msg_type, raw)
+                if self.conflate:
+                    while info is not None and (newer := handle.take_message(msg_type, raw)):
+                        info = newer
                 if info is not None:
                     callback(info[0])
                     n += 1
