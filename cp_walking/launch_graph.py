@@ -308,7 +308,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             if rec is not None:
                 from cp_walking.nodes.messages import COM_COMMAND, CP_COMMAND, GROUND_TRUTH, STATE
 
-                rec.settle(dict(zip((STATE, CP_COMMAND, COM_COMMAND, GROUND_TRUTH),
+                rec.settle(group, dict(zip((STATE, CP_COMMAND, COM_COMMAND, GROUND_TRUTH),
                                     (obs.count[k] for k in ("state", "cp", "com", "gt")),
                                     strict=True)))
             result.exits = group.shutdown()

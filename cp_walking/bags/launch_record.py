@@ -11,6 +11,9 @@ compared with the recorded one (``lost`` must be 0).
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -82,10 +85,20 @@ class LaunchRecording:
             time.sleep(0.05)
         raise RuntimeError(f"recorder did not subscribe to the graph topics within {timeout} s")
 
-    def settle(self, observed: dict[str, int], timeout: float = 5.0) -> None:
-        """Before the graph stops: wait until the recorder received at least ``observed``
-        messages per topic (what the launcher's observer got) and its counts stood still for
-        0.5 s, so reliable retransmissions reach it while the publishers still live."""
+    def settle(self, graph: ProcessGroup, observed: dict[str, int],
+               timeout: float = 5.0) -> None:
+        """Before the graph stops: stop the sim bridge alone (the graph goes quiet: nothing
+        is in flight when the others are stopped), then wait until the recorder received at
+        least ``observed`` messages per topic (what the launcher's observer got) and its
+        counts stood still for 0.5 s, so reliable retransmissions reach it while the other
+        publishers still live."""
+        bridge = graph.procs.get("sim_bridge")
+        if bridge is not None and bridge.poll() is None:
+            try:
+                os.killpg(bridge.pid, signal.SIGINT)
+                bridge.wait(timeout=timeout)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                pass
         progress = self.tmp / "recorder_progress.json"
         end = time.monotonic() + timeout
         last: dict = {}
