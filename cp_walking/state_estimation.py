@@ -113,12 +113,12 @@ class StateEstimator:
 
     def _kinematics(self, frame: SensorFrame) -> tuple[np.ndarray, dict, dict, np.ndarray]:
         """Forward kinematics with the base at the origin, oriented by the IMU."""
-        qw, qx, qy, qz = frame.imu_quat
+        qw, qx, qy, qz = np.asarray(frame.imu_quat, dtype=float).tolist()
         r_imu = pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix()
         r_base = r_imu @ self._r_imu_in_base.T
         quat = pin.Quaternion(r_base)
         q = self._q
-        q[3:7] = (quat.x, quat.y, quat.z, quat.w)  # q[0:3] stays 0: base at the origin
+        q[3:7] = quat.coeffs()  # (x, y, z, w); q[0:3] stays 0: base at the origin
         q[7:] = frame.q
         model, data = self.robot.model, self.data
         # centerOfMass runs the forward kinematics (data.oMi) itself; only the four frames

@@ -26,7 +26,7 @@ from cp_walking.state_estimation import (
     EstimatorConfig,
     StateEstimator,
 )
-from cp_walking.support_polygon import point_in_polygon, support_polygon
+from cp_walking.support_polygon import _contains, _support_vertices
 from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS, WholeBodyConfig, WholeBodyStage
 
 SIM_BRIDGE_PARAMS_FALL = "fall_height"
@@ -105,7 +105,7 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
     end = start + stages.whole_body.schedule.end_time
     n_ticks = int(round((end + extra_time) / dt))
     log = WalkLog(n_ticks)
-    sole = (stages.robot.foot.length, stages.robot.foot.width)
+    half_sole = (0.5 * stages.robot.foot.length, 0.5 * stages.robot.foot.width)
     fallen = False
     q_cmd = q0[7:].copy()
     for tick in range(n_ticks):
@@ -124,11 +124,14 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
         com_true = sim.true_com()
         v_true = sim.true_com_velocity()
         cp_true = com_true[:2] + v_true[:2] / np.sqrt(9.81 / com_true[2])
-        polygon = support_polygon(state.contact, state.foot_xy_yaw("left"),
-                                  state.foot_xy_yaw("right"), *sole)
-        in_sp = bool(len(polygon)) and state.zmp_valid and point_in_polygon(state.zmp, polygon,
-                                                                            tol=1e-3)
-        des_in = bool(len(polygon)) and point_in_polygon(cmd.zmp_desired, polygon, tol=1e-9)
+        contact = state.contact
+        lf, rf = state.left_foot.tolist(), state.right_foot.tolist()
+        verts = _support_vertices((lf[0], lf[1], lf[3]) if contact.left else None,
+                                  (rf[0], rf[1], rf[3]) if contact.right else None, *half_sole)
+        zx, zy = state.zmp.tolist()
+        dx, dy = cmd.zmp_desired.tolist()
+        in_sp = bool(verts) and state.zmp_valid and _contains(zx, zy, verts, tol=1e-3)
+        des_in = bool(verts) and _contains(dx, dy, verts, tol=1e-9)
         fallen = fallen or sim.base_pose()[0][2] < fall_height or sim.non_foot_floor_contact()
         tp = state.t - start
         log.append(
@@ -139,8 +142,8 @@ def run_walk(plan: FootstepPlan, controller: str = "extended",
             zmp_in_support=in_sp, zmp_desired_in_support=des_in, com_cmd=wb.com_target[:2],
             ik_ok=wb.ik_ok, fallen=fallen, in_window=0.0 <= tp <= end - start,
             steps_completed=stages.whole_body.schedule.steps_completed(tp),
-            sp_lo=polygon.min(axis=0) if len(polygon) else np.nan,
-            sp_hi=polygon.max(axis=0) if len(polygon) else np.nan,
+            sp_lo=(min(v[0] for v in verts), min(v[1] for v in verts)) if verts else np.nan,
+            sp_hi=(max(v[0] for v in verts), max(v[1] for v in verts)) if verts else np.nan,
         )
         if fallen:
             break  # the walk is over; the metrics report the fall
