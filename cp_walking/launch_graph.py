@@ -169,19 +169,43 @@ class _Observer:
                         self.last_tick = max(self.last_tick, k)
                         if a[-1] > 0.5 and self.fallen_at is None:
                             self.fallen_at = k
-            self.node.create_subscription(Float64MultiArray, topic, cb, GRAPH_QOS, raw=True)
+            return self.node.create_subscription(Float64MultiArray, topic, cb, GRAPH_QOS,
+                                                 raw=True)
 
-        sub("state", STATE, STATE_LAYOUT)
-        sub("cp", CP_COMMAND, CP_COMMAND_LAYOUT)
-        sub("com", COM_COMMAND, COM_COMMAND_LAYOUT)
-        sub("gt", GROUND_TRUTH, GROUND_TRUTH_LAYOUT)
+        self._subs = [sub("state", STATE, STATE_LAYOUT), sub("cp", CP_COMMAND, CP_COMMAND_LAYOUT),
+                      sub("com", COM_COMMAND, COM_COMMAND_LAYOUT)]
+        # The bridge starts stepping once the ground truth has its observers, so subscribe to
+        # it only after the other three topics are matched: no tick is published before the
+        # launcher listens (transient-local history alone proved racy under load).
+        self._gt = lambda: sub("gt", GROUND_TRUTH, GROUND_TRUTH_LAYOUT)
         self.lean = LeanLoop(self.node, timeout_sec=0.05)
+
+    def connect(self) -> bool:
+        """Subscribe to the ground truth once the other topics have publishers; True when done."""
+        if self._gt is None:
+            return True
+        if all(s.get_publisher_count() >= 1 for s in self._subs):
+            self._gt()
+            self._gt = None
+            self.lean.rebuild()
+            return True
+        return False
 
     def complete_ticks(self) -> int:
         """Length of the prefix of ticks for which all four rows arrived."""
         have = np.all([~np.isnan(r[:, 0]) for r in self.rows.values()], axis=0)
         missing = np.flatnonzero(~have)
         return int(missing[0]) if missing.size else self.n
+
+    def describe_gaps(self) -> str:
+        """Per observed topic: rows received and the first missing tick (for error messages)."""
+        parts = []
+        for key, rows in self.rows.items():
+            missing = np.flatnonzero(np.isnan(rows[:, 0]))
+            where = f"missing ticks {missing[:3].tolist()}..{missing[-3:].tolist()}" \
+                if missing.size else "complete"
+            parts.append(f"{key}: {self.count[key]} rows, {where}")
+        return "; ".join(parts)
 
     def done(self, lockstep: bool) -> bool:
         """All ticks observed, or every tick up to (and including) the fall. In real-time
@@ -244,6 +268,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         "cp_controller": {"controller": controller},
         "zmp_admittance_controller": {"controller": controller},
         "sim_bridge": {"mode": mode, "stats_file": str(stats_file), "min_observers": "1",
+                       "max_ticks": str(n),
                        "initial_com_height": repr(float(wb_sec.get("com_height", 0.85)))},
     }
     rec = None
@@ -274,6 +299,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             last_progress = last_new = time.monotonic()
             seen = -1
             while not obs.done(mode == "lockstep"):
+                obs.connect()
                 obs.lean.spin_once()
                 now = time.monotonic()
                 dead = group.poll()
@@ -292,8 +318,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                     seen, last_new = obs.last_tick, now
                 elif now - last_new > (stall_timeout if seen >= 0 else 3 * stall_timeout):
                     result.code = 3
-                    result.message = (f"graph stalled at tick {seen}" if seen >= 0 else
-                                      "graph did not connect")
+                    result.message = (f"graph stalled at tick {seen} ({obs.describe_gaps()})"
+                                      if seen >= 0 else "graph did not connect")
                     break
                 if now - last_progress > 0.5 and seen >= 0:
                     tp = seen * TICK - walk_start

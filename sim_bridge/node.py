@@ -44,7 +44,7 @@ from cp_walking.nodes.messages import (
 )
 from cp_walking.nodes.ros_common import (
     GRAPH_QOS,
-    SENSOR_QOS,
+    SENSOR_PUB_QOS,
     ParameterError,
     ParamSpec,
     ns_to_time,
@@ -79,6 +79,8 @@ SIM_BRIDGE_PARAMS = (
     ParamSpec("clock_rate", float, "publication rate of /clock [Hz] of sim time (as Gazebo's "
               "publish_rate); control nodes read time from the message stamps; 1000.0 = every "
               "tick", default=100.0, min=1.0, max=10000.0),
+    ParamSpec("max_ticks", int, "stop stepping after this many ticks and idle until shut "
+              "down (0 = run until shut down)", default=0, min=0, max=2**31 - 1),
     ParamSpec("stats_file", str, "write run statistics (rate, timeouts, latency) as JSON "
               "here at exit; empty = none", default=""),
 )
@@ -117,10 +119,10 @@ class SimBridgeNode(GraphNode):
         self.sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
         self.held = q0[7:].copy()
         self.msgs = RawSensorMessages(JOINT_NAMES)
-        self.p_clock = self.create_publisher(Clock, CLOCK, SENSOR_QOS)
-        self.p_js = self.create_publisher(JointState, JOINT_STATES, SENSOR_QOS)
-        self.p_imu = self.create_publisher(Imu, IMU, SENSOR_QOS)
-        self.p_ft = {s: self.create_publisher(WrenchStamped, t, SENSOR_QOS)
+        self.p_clock = self.create_publisher(Clock, CLOCK, SENSOR_PUB_QOS)
+        self.p_js = self.create_publisher(JointState, JOINT_STATES, SENSOR_PUB_QOS)
+        self.p_imu = self.create_publisher(Imu, IMU, SENSOR_PUB_QOS)
+        self.p_ft = {s: self.create_publisher(WrenchStamped, t, SENSOR_PUB_QOS)
                      for s, t in WRENCH.items()}
         self.p_gt = self.create_publisher(Float64MultiArray, GROUND_TRUTH, GRAPH_QOS)
         self.sub_cmd = self.create_subscription(Float64MultiArray, JOINT_COMMANDS,
@@ -217,6 +219,12 @@ class SimBridgeNode(GraphNode):
                 self._run_realtime()
         finally:
             self._report(time.monotonic_ns() - t0)
+        while not self.stop_requested and self.context.ok():  # max_ticks reached: idle
+            lean.spin_once(50_000_000)
+
+    def _finished(self) -> bool:
+        """``max_ticks`` ticks have been stepped."""
+        return 0 < self.params["max_ticks"] <= self.k
 
     def _run_lockstep(self) -> None:
         p, lean, log = self.params, self.lean, self.get_logger()
@@ -234,6 +242,8 @@ class SimBridgeNode(GraphNode):
                             f"last command ({self.stats['timeouts']} timeouts)",
                             throttle_duration_sec=1.0)
             self._step()
+            if self._finished():
+                return
             self._publish_tick()
             deadline = time.monotonic_ns() + timeout_ns
 
@@ -257,6 +267,8 @@ class SimBridgeNode(GraphNode):
             if self._last_cmd_tick != self.k:
                 self.stats["unanswered"] = self.stats.get("unanswered", 0) + 1
             self._step()
+            if self._finished():
+                return
             if time.monotonic_ns() - t_next > period:
                 self.stats["overruns"] += 1
                 t_next = time.monotonic_ns()

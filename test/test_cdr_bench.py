@@ -55,8 +55,8 @@ def test_f64_array_roundtrip_through_rclpy(label: str, n: int) -> None:
 
 def test_raw_sensor_messages_roundtrip_to_the_same_frame() -> None:
     n = len(JOINT_NAMES)
-    f = SensorFrame(stamp_to_seconds(123 * TICK_NS), RNG.normal(size=n), RNG.normal(size=n), np.array((0.9, 0.1, 0.2, 0.3)),
-                    *(RNG.normal(size=3) for _ in range(6)))
+    f = SensorFrame(stamp_to_seconds(123 * TICK_NS), RNG.normal(size=n), RNG.normal(size=n),
+                    np.array((0.9, 0.1, 0.2, 0.3)), *(RNG.normal(size=3) for _ in range(6)))
     js, imu, lw, rw = RawSensorMessages(JOINT_NAMES).fill(123, f, RNG.normal(size=n))
     assert list(deserialize_message(js, JointState).name) == list(JOINT_NAMES)
     asm = RawSensorFrameAssembler(list(reversed(JOINT_NAMES)))

@@ -13,8 +13,10 @@ import sys
 import time
 
 from cp_walking.bags.reader import BagError, BagInfo, check_types, iter_raw, open_bag
-from cp_walking.bags.topics import TRANSIENT_TOPICS, msg_class
+from cp_walking.bags.topics import msg_class
 from cp_walking.nodes.messages import CLOCK
+
+ACK_WAIT_S = 3.0  # [s] how long replay waits at the end for subscribers to acknowledge
 
 
 def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
@@ -22,6 +24,7 @@ def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
            max_loops: int | None = None) -> int:
     """Publish the bag; returns the number of messages published. See the module doc."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
@@ -44,10 +47,11 @@ def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
     node = rclpy.create_node("cp_walking_replay", context=ctx)
     pubs = {}
     for t in read:
-        durability = DurabilityPolicy.TRANSIENT_LOCAL if t in TRANSIENT_TOPICS \
-            else DurabilityPolicy.VOLATILE
+        # transient local everywhere: a subscriber that matches a little late (one of several
+        # recorders, say) still gets the last 1000 samples of each topic
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                         reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
         pubs[t] = node.create_publisher(msg_class(info.topics[t]), t, qos)
     clock_pub = pubs.get(CLOCK) or node.create_publisher(Clock, CLOCK, 10)
     synth_clock = CLOCK not in info.topics
@@ -71,7 +75,13 @@ def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
             loops += 1
             if not loop or (max_loops is not None and loops >= max_loops):
                 break
-        time.sleep(0.2)  # let reliable subscribers take the last messages
+        # let reliable subscribers take the last messages (a dead subscriber never acks:
+        # bounded to ACK_WAIT_S in total)
+        deadline = time.monotonic() + ACK_WAIT_S
+        for pub in pubs.values():
+            left = deadline - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+                break
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
