@@ -29,8 +29,6 @@ from cp_walking.state_estimation import (
 from cp_walking.support_polygon import _contains, _support_vertices
 from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS, WholeBodyConfig, WholeBodyStage
 
-SIM_BRIDGE_PARAMS_FALL = "fall_height"
-
 
 @dataclass
 class Stages:

@@ -125,7 +125,7 @@ class WholeBodyStage:
         self._started = False
         self._lift: dict[int, tuple[float, np.ndarray]] = {}
         self._landed: set[int] = set()
-        self.late_liftoffs = 0
+        self._late_steps: set[int] = set()
 
     def _feet_targets(self, state: EstimatedState, tp: float) -> tuple[np.ndarray, np.ndarray]:
         """Sole targets (x, y, z, yaw) of both feet at plan time ``tp``.
@@ -160,7 +160,7 @@ class WholeBodyStage:
             if tp < step.t_start + half_ds:  # double-support transfer still running
                 return poses["left"], poses["right"]
             if not self._confirmed(state, side):  # never lift before the stance foot carries
-                self.late_liftoffs += 1
+                self._late_steps.add(step.index)
                 return poses["left"], poses["right"]
             self._lift[step.index] = (tp, est[side].copy())
         t_lift, start = self._lift[step.index]
@@ -183,6 +183,11 @@ class WholeBodyStage:
             z = max(z, approach, -self.config.touchdown_depth)
         poses[side] = np.array((px, py, z, yaw))
         return poses["left"], poses["right"]
+
+    @property
+    def late_liftoffs(self) -> int:
+        """Steps whose lift-off had to wait for the stance foot's contact confirmation."""
+        return len(self._late_steps)
 
     @staticmethod
     def _confirmed(state: EstimatedState, swing_side: str) -> bool:
