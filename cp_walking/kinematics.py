@@ -111,6 +111,7 @@ class WholeBodyIK:
         self._sole_r = robot.sole_frame["right"]
         self._J = np.zeros((NV, NV))
         self._JJt = np.zeros((NV, NV))
+        self._JJt_diag = np.einsum("ii->i", self._JJt)  # writable view of the diagonal
         self._e = np.zeros(NV)
         self._tol = np.array([tp] * 3 + ([tp] * 3 + [tr] * 3) * 2 + [tr] * 3)
         self._llt = eigenpy.LLT(NV)
@@ -178,14 +179,15 @@ class WholeBodyIK:
         J, e, tol, JJt = self._J, self._e, self._tol, self._JJt
         self._errors(pin.centerOfMass(m, d, q, False), com_des)  # FK + CoM, then errors
         it = 0
-        while it < self.max_iterations and not self._within(e, tol):
+        converged = self._within(e, tol)
+        while it < self.max_iterations and not converged:
             pin.computeJointJacobians(m, d)  # reuses the placements of centerOfMass
             J[0:3] = pin.jacobianCenterOfMass(m, d, False)
             J[3:9] = pin.getFrameJacobian(m, d, self._sole_l, _LOCAL)
             J[9:15] = pin.getFrameJacobian(m, d, self._sole_r, _LOCAL)
             J[15:18] = pin.getFrameJacobian(m, d, self._pelvis, _LOCAL)[3:6]
             np.matmul(J, J.T, out=JJt)
-            JJt.flat[:: NV + 1] += self.damping + 0.1 * float(e @ e)
+            self._JJt_diag += self.damping + 0.1 * float(e @ e)
             self._llt.compute(JJt)
             dv = J.T @ self._llt.solve(e)
             step = math.sqrt(float(dv @ dv))
@@ -195,7 +197,7 @@ class WholeBodyIK:
             np.minimum(np.maximum(q, self._lo, out=q), self._hi, out=q)  # = np.clip
             it += 1
             self._errors(pin.centerOfMass(m, d, q, False), com_des)
-        converged = self._within(e, tol)
+            converged = self._within(e, tol)
         reason = "" if converged else self._diagnose(q)
         return IKResult(
             joints=q[7:].copy(),

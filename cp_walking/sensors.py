@@ -54,7 +54,9 @@ class SensorFrame:
     def check(self) -> None:
         """Raise :class:`NonFiniteInputError` naming the first sensor field holding NaN/inf."""
         for name in self.FIELDS:
-            v = np.asarray(getattr(self, name), dtype=float)
+            v = getattr(self, name)
+            if type(v) is not np.ndarray or v.dtype.char != "d":
+                v = np.asarray(v, dtype=float)
             # a finite sum of squares proves all entries finite (cheap at 1 kHz); otherwise
             # (NaN/inf, or an overflow of huge finite values) check element-wise
             if v.ndim == 1 and math.isfinite(v.dot(v)):

@@ -172,8 +172,10 @@ def check_state(state: EstimatedState) -> None:
     """
     t, zdd, w = float(state.t), float(state.z_ddot), float(state.omega)
     acc = t * t + zdd * zdd + w * w  # overflows to inf (not an error) for huge values
-    for name in _STATE_VECTORS:
-        v = np.asarray(getattr(state, name), dtype=float)
+    for v in (state.com, state.com_vel, state.cp, state.zmp, state.force, state.moment_terms,
+              state.left_foot, state.right_foot):  # = _STATE_VECTORS, without getattr
+        if type(v) is not np.ndarray or v.dtype.char != "d":
+            v = np.asarray(v, dtype=float)
         acc += float(v.dot(v))
     if not math.isfinite(acc):
         for name in ("t", "z_ddot", "omega"):
