@@ -45,6 +45,10 @@ class GaitPhase:
     phase: float
 
 
+_INIT_PHASE = GaitPhase(INIT, None, 0.0)  # frozen: shared by every call (1 kHz hot path)
+_FINAL_PHASE = GaitPhase(FINAL, None, 0.0)
+
+
 class GaitSchedule:
     """Precomputed step timings of a plan; :meth:`phase_at` is O(log n) per call."""
 
@@ -70,9 +74,9 @@ class GaitSchedule:
     def phase_at(self, t: float) -> GaitPhase:
         """Gait phase at plan time ``t`` (s)."""
         if t < self.plan.t_init or not self.steps:
-            return GaitPhase(INIT if t < self.walk_end else FINAL, None, 0.0)
+            return _INIT_PHASE if t < self.walk_end else _FINAL_PHASE
         if t >= self.walk_end:
-            return GaitPhase(FINAL, None, 0.0)
+            return _FINAL_PHASE
         i = bisect.bisect_right(self._starts, t) - 1
         step = self.steps[i]
         return GaitPhase(STEP, step, min(max((t - step.t_start) / step.duration, 0.0), 1.0))
