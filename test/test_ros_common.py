@@ -40,14 +40,14 @@ run_node(make, sys.argv[1:])
 
 LOOP_NODE = """
 from std_msgs.msg import Float64MultiArray
-from cp_walking.nodes.ros_common import COMMAND_QOS, LeanLoop, LoopNode, run_node
+from cp_walking.nodes.ros_common import SENSOR_QOS, LeanLoop, LoopNode, run_node
 class Echo(LoopNode):
     def __init__(self):
         super().__init__("lean_probe")
         self.got = []
         self.timeouts = 0
-        self.pub = self.create_publisher(Float64MultiArray, "/probe", COMMAND_QOS)
-        self.create_subscription(Float64MultiArray, "/probe", self.on_msg, COMMAND_QOS)
+        self.pub = self.create_publisher(Float64MultiArray, "/probe", SENSOR_QOS)
+        self.create_subscription(Float64MultiArray, "/probe", self.on_msg, SENSOR_QOS)
     def on_msg(self, msg):
         self.got.append(msg.data[0])
         if len(self.got) == 5:

@@ -100,6 +100,13 @@ def joint_names_span(b: bytes) -> tuple[int, int]:
     return start, off
 
 
+def _string(b: bytes, off: int) -> tuple[str, int]:
+    """A CDR string at ``off`` (length with the NUL, bytes): (text, offset after it)."""
+    off = _align(off, 4)
+    k = _u32(b, off)
+    return b[off + 4:off + 3 + k].decode(), off + 4 + k
+
+
 def decode_joint_names(b: bytes, span: tuple[int, int]) -> list[str]:
     """The joint names inside ``span`` (from :func:`joint_names_span`)."""
     off = _align(span[0], 4)
@@ -107,10 +114,8 @@ def decode_joint_names(b: bytes, span: tuple[int, int]) -> list[str]:
     off += 4
     names = []
     for _ in range(n):
-        off = _align(off, 4)
-        k = _u32(b, off)
-        names.append(b[off + 4:off + 3 + k].decode())
-        off += 4 + k
+        name, off = _string(b, off)
+        names.append(name)
     return names
 
 
@@ -131,10 +136,9 @@ def decode_f64_array(b: bytes) -> tuple[list[str], NDArray[np.float64]]:
     off += 4
     labels = []
     for _ in range(ndim):
-        off = _align(off, 4)
-        k = _u32(b, off)
-        labels.append(b[off + 4:off + 3 + k].decode())
-        off = _align(off + 4 + k, 4) + 8  # size, stride
+        label, off = _string(b, off)
+        labels.append(label)
+        off = _align(off, 4) + 8  # size, stride
     off = _align(off, 4) + 4  # data_offset
     data, _ = _f64_seq(b, off)
     return labels, data

@@ -46,26 +46,18 @@ from cp_walking.nodes.cdr import CdrError, LabelledArrayEncoder, decode_f64_arra
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
 #: The graph's own topics (plan excepted): reliable, transient local, depth 1000 (1 s of ticks:
 #: an observer such as the launcher may lag the lockstep chain by that much without losing a
 #: sample). A node that joins late (startup) still gets the tick it missed, so lockstep never
 #: loses tick 0; a reliable volatile subscriber (ros2_control, rviz) matches these writers too.
-#: publisher side of the sensor topics and /clock: a deep, transient-local history, so that a
-#: reader starved of CPU for a while, or matched a little late (the MCAP recorder, under load),
-#: still gets every sample. Depth and a transient-local writer are compatible with the
-#: volatile SENSOR_QOS readers and with rclpy's best-effort /clock reader.
-SENSOR_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                            reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 GRAPH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Publisher side of the sensor topics and /clock: the same deep transient-local history, so
+#: that a reader starved of CPU for a while, or matched a little late (the MCAP recorder, under
+#: load), still gets every sample. Depth and a transient-local writer are compatible with the
+#: volatile SENSOR_QOS readers and with rclpy's best-effort /clock reader.
+SENSOR_PUB_QOS = GRAPH_QOS
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
