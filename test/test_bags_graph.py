@@ -190,3 +190,43 @@ def test_recorder_closes_on_sigint_sigterm_and_survives_sigkill(recorded: tuple[
     info = recover(b)
     assert info.closed and sum(info.counts.values()) == n_b
     assert cli_main(["bag-recover", str(b)]) == 0  # idempotent
+
+
+def test_recorder_resubscribes_volatile_for_a_volatile_publisher(tmp_path: Path) -> None:
+    """Graph topics are pre-subscribed TRANSIENT_LOCAL (late matches keep history); a volatile
+    publisher (a ros2_control broadcaster, say) would never match that, so the recorder must
+    switch that topic to volatile and record it."""
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from sensor_msgs.msg import JointState
+
+    env = ros_env(1 + (os.getpid() + 37) % 100)
+    out = tmp_path / "vol"
+    with ProcessGroup(env=env) as group:
+        _recorder(group, "rec", out, topics="['/joint_states']", discovery_period="0.1")
+        old = {k: os.environ.get(k) for k in env}
+        os.environ.update(env)
+        ctx = rclpy.Context()
+        try:
+            rclpy.init(context=ctx)
+            node = rclpy.create_node("volatile_pub", context=ctx)
+            pub = node.create_publisher(JointState, "/joint_states", QoSProfile(depth=10))
+            t_end = time.monotonic() + 20
+            while pub.get_subscription_count() < 1 and time.monotonic() < t_end:
+                time.sleep(0.05)
+            assert pub.get_subscription_count() == 1, "recorder never matched a volatile pub"
+            for _ in range(50):
+                pub.publish(JointState(name=["j"], position=[1.0]))
+                time.sleep(0.002)
+            assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+            for k, v in old.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        os.killpg(group.procs["rec"].pid, signal.SIGINT)
+        assert group.procs["rec"].wait(timeout=20) == 0
+    assert open_bag(out).counts == {"/joint_states": 50}

@@ -5,7 +5,11 @@ An empty ``topics`` (the default) records every topic it discovers (rclpy's ``/r
 ``/parameter_events`` excepted), re-checking every ``discovery_period`` s.
 
 Off the hot path: it is its own process; subscriptions are RELIABLE, KEEP_LAST ``qos_depth``
-(default 1000, i.e. 1 s of 1 kHz data) and take the CDR bytes undecoded (``raw=True``); the
+(default 1000, i.e. 1 s of 1 kHz data) and take the CDR bytes undecoded (``raw=True``). The
+graph's own topics are subscribed up front TRANSIENT_LOCAL, as all their publishers offer, so a
+writer matched late (endpoint discovery under load) still delivers its history; a volatile
+publisher appearing on one of them makes the recorder resubscribe volatile. Discovered topics
+take the durability and reliability all their publishers offer. The
 callback only appends ``(channel, receive time, bytes)`` to a deque that a background thread
 writes (:class:`cp_walking.bags.writer.ThreadedBagWriter`). Durability: see
 :mod:`cp_walking.bags.writer`. SIGINT/SIGTERM drain what DDS still holds (at most
@@ -21,6 +25,7 @@ import time
 from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from cp_walking.bags.topics import (
     GRAPH_TOPICS,
@@ -100,6 +105,8 @@ class RecorderNode(LoopNode):
         self.bag = ThreadedBagWriter(writer, p["flush_period"], self._on_write_error)
         self.subscribed: dict[str, int] = {}
         self.received: dict[str, int] = {}
+        self._subs: dict[str, Subscription] = {}
+        self._types: dict[str, str] = {}
         self.lean = LeanLoop(self, timeout_sec=0.05)
         for topic in self.wanted:  # known types: subscribe now, before the graph starts
             if topic in GRAPH_TOPICS:
@@ -120,21 +127,43 @@ class RecorderNode(LoopNode):
             self.get_logger().error(f"{topic} not recorded: {exc}")
             self.subscribed[topic] = -1
             return
-        cid = self.bag.add_topic(topic, msgtype)
-        self.subscribed[topic] = cid
-        self.received[topic] = 0
+        cid = self.subscribed.get(topic, -1)
+        if cid < 0:
+            cid = self.bag.add_topic(topic, msgtype)
+            self.subscribed[topic] = cid
+            self.received[topic] = 0
+        self._types[topic] = msgtype
         put, now, received = self.bag.put, time.time_ns, self.received
 
         def cb(data: bytes) -> None:
             received[topic] += 1
             put(cid, now(), data)
 
-        self.create_subscription(cls, topic, cb, _qos(self.params["qos_depth"], transient,
-                                                      reliable), raw=True)
+        self._subs[topic] = self.create_subscription(
+            cls, topic, cb, _qos(self.params["qos_depth"], transient, reliable), raw=True)
         self.lean.rebuild()
+
+    def _adapt_durability(self, topic: str, pubs: list) -> None:
+        """A transient-local subscription never matches a volatile publisher: once one
+        appears on ``topic``, resubscribe volatile (same bag channel) and say so."""
+        sub = self._subs.get(topic)
+        if sub is None or sub.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+            return
+        volatile = [i.node_name for i in pubs
+                    if i.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL]
+        if not volatile:
+            return
+        self.get_logger().warning(f"{topic}: publisher(s) {volatile} are volatile; "
+                                  "resubscribing volatile (a late match now loses history)")
+        reliable = sub.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+        self.destroy_subscription(sub)
+        self._subscribe(topic, self._types[topic], False, reliable)
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
+            if self.subscribed.get(topic, -1) >= 0:
+                self._adapt_durability(topic, self.get_publishers_info_by_topic(topic))
+                continue
             if topic in self.subscribed:
                 continue
             if self.wanted and topic not in self.wanted:

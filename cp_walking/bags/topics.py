@@ -25,10 +25,11 @@ GRAPH_TOPICS: dict[str, str] = {
     m.COM_COMMAND: "std_msgs/msg/Float64MultiArray",
     m.GROUND_TRUTH: "std_msgs/msg/Float64MultiArray",
 }
-#: topics whose publishers offer TRANSIENT_LOCAL (GRAPH_QOS / LATCHED_QOS); the others are
-#: volatile (SENSOR_QOS) and a transient-local subscriber would not match them
-TRANSIENT_TOPICS = frozenset({m.JOINT_COMMANDS, m.FOOTSTEP_PLAN, m.STATE, m.CP_COMMAND,
-                              m.COM_COMMAND, m.GROUND_TRUTH})
+#: topics whose publishers in this graph offer TRANSIENT_LOCAL: all of them (GRAPH_QOS,
+#: SENSOR_PUB_QOS, LATCHED_QOS). A transient-local reader that matches a writer late (discovery
+#: under load) still gets the writer's history; it does not match a volatile writer (a
+#: ros2_control broadcaster, say), which the recorder detects and resubscribes volatile.
+TRANSIENT_TOPICS = frozenset(GRAPH_TOPICS)
 #: rclpy's own topics, left out of "all topics" (ros2 bag records them; they carry no walk data)
 HIDDEN_TOPICS = frozenset({"/rosout", "/parameter_events"})
 

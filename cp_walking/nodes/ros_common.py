@@ -14,6 +14,7 @@ import signal
 import struct
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,6 +24,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
@@ -299,6 +301,21 @@ class LeanLoop:
                 self.on_timeout()
 
 
+def flush_publishers(node: Node, budget_s: float = 0.5) -> bool:
+    """Before a node is destroyed: wait (at most ``budget_s`` in all) until every reliable
+    reader acknowledged every sample, so a recorder still gets the retransmissions of what it
+    missed (a destroyed writer takes its history along). True if all were acknowledged."""
+    end = time.monotonic() + budget_s
+    ok = True
+    for pub in list(node.publishers):
+        left = end - time.monotonic()
+        try:
+            ok = pub.wait_for_all_acked(Duration(nanoseconds=max(0, int(left * 1e9)))) and ok
+        except (_rclpy.RCLError, _rclpy.InvalidHandle):  # context already shut down
+            return False
+    return ok
+
+
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
     """Jazzy main(): init, build the node, run its loop, shut down cleanly on SIGINT/SIGTERM.
 
@@ -337,6 +354,7 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
         pass
     finally:
         for node in holder:
+            flush_publishers(node)
             node.destroy_node()
         rclpy.try_shutdown()
         for s, h in old.items():
