@@ -13,6 +13,7 @@ NODES = {
     "zmp_admittance_controller": "cp_walking.nodes.zmp_admittance_node:main",
     "sim_bridge": "sim_bridge.node:main",
     "recorder": "cp_walking.bags.recorder_node:main",
+    "container": "cp_walking.nodes.container:main",
 }
 
 setup(

@@ -119,15 +119,30 @@ def core_timing(plan: FootstepPlan, controller: str,
             for k, v in out.items()}
 
 
-def graph_run(mode: str, duration: float, record: str | None = None) -> dict[str, Any]:
-    """One ``run_launch`` of the paper plan; its bridge statistics and CPU per node."""
+def graph_run(mode: str, duration: float, record: str | None = None,
+              compose: str = "none") -> dict[str, Any]:
+    """One ``run_launch`` of the paper plan; its bridge statistics and CPU per process."""
     from cp_walking.launch_graph import run_launch
 
     res = run_launch(CONFIG_DIR / "paper_plan.yaml", "extended", mode, duration,
-                     record=record, progress=False, domain_id=80 + os.getpid() % 15)
+                     record=record, progress=False, domain_id=80 + os.getpid() % 15,
+                     compose=compose)
     m = res.metrics or {}
-    return {"code": res.code, "message": res.message, "stats": m.get("sim_bridge", {}),
-            "cpu_percent": m.get("cpu_percent", {}), "fell": m.get("fell")}
+    return {"code": res.code, "message": res.message, "compose": compose,
+            "stats": m.get("sim_bridge", {}), "cpu_percent": m.get("cpu_percent", {}),
+            "fell": m.get("fell")}
+
+
+def layout_figures(run: dict[str, Any]) -> dict[str, Any]:
+    """The per-layout row of the bench: RTF/rate, command latency, loop-thread CPU."""
+    st = run["stats"]
+    ms = st.get("latency_median_ms")
+    return {"compose": run["compose"], "code": run["code"],
+            "rtf": st.get("real_time_factor"), "rate_hz": st.get("rate_hz"),
+            "latency_us_median": None if ms is None else 1e3 * ms,
+            "latency_us_p99": None if ms is None else 1e3 * st["latency_p99_ms"],
+            "loop_cpu_us_per_tick": st.get("loop_cpu_us_per_tick"),
+            "unanswered": st.get("unanswered"), "cpu_percent": run["cpu_percent"]}
 
 
 def quality(plans: tuple[str, ...] = PLANS) -> list[dict[str, Any]]:
@@ -193,6 +208,17 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
         out["realtime_jitter_us_p99"] = rs.get("period_jitter_us_p99")
         out["realtime_unanswered_ticks"] = rs.get("unanswered")
         out["realtime_overruns"] = rs.get("overruns")
+        # the same graph in other process layouts (cp-walking launch --compose), side by side
+        out["layouts"] = {"lockstep": [layout_figures(lock)], "realtime": [layout_figures(rt)]}
+        for compose in ("controllers", "all"):
+            say(f"graph: lockstep, --compose {compose}, {dur} s")
+            out["layouts"]["lockstep"].append(layout_figures(
+                graph_run("lockstep", dur, compose=compose)))
+        say(f"graph: realtime, --compose all, {dur} s")
+        out["layouts"]["realtime"].append(layout_figures(graph_run("realtime", dur,
+                                                                   compose="all")))
+        out["graph_lockstep_rtf_by_layout"] = {
+            r["compose"]: r["rtf"] for r in out["layouts"]["lockstep"]}
         say(f"graph: lockstep with --record, {dur} s")
         with tempfile.TemporaryDirectory(prefix="cp_walking_bench_") as tmp:
             rec = graph_run("lockstep", dur, record=str(Path(tmp) / "bag"))
@@ -242,6 +268,17 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
         if name in r:
             cpu = ", ".join(f"{n} {v:.0f}%" for n, v in r[name]["cpu_percent"].items())
             p(f"CPU per node ({name}): {cpu}")
+    if "layouts" in r:
+        p()
+        p("process layouts (cp-walking launch --compose), paper plan, extended:")
+        w = [9, 12, 6, 8, 11, 11, 13, 10]
+        p(_row(["mode", "compose", "RTF", "rate Hz", "lat med us", "lat p99 us",
+                "loop cpu us/t", "unanswered"], w))
+        for mode, rows in r["layouts"].items():
+            for x in rows:
+                p(_row([mode, x["compose"], f(x["rtf"], 2), f(x["rate_hz"], 0),
+                        f(x["latency_us_median"], 0), f(x["latency_us_p99"], 0),
+                        f(x["loop_cpu_us_per_tick"], 0), f(x["unanswered"])], w))
     p()
     qk = ["plan", "controller", "fell", "steps", "mean|ex|", "mean|ey|", "max|ex|", "max|ey|",
           "ZMP in SP"]

@@ -37,6 +37,17 @@ MODULES = {"footstep_planner": "cp_walking.nodes.footstep_planner_node",
            "cp_controller": "cp_walking.nodes.cp_controller_node",
            "zmp_admittance_controller": "cp_walking.nodes.zmp_admittance_node",
            "sim_bridge": "sim_bridge.node"}
+CONTROLLERS = ("state_estimator", "cp_controller", "zmp_admittance_controller")
+#: process layouts of ``--compose``: process name -> the nodes it runs (a container when
+#: several, :mod:`cp_walking.nodes.container`); the graph and its topics are the same
+LAYOUTS: dict[str, dict[str, tuple[str, ...]]] = {
+    "none": {n: (n,) for n in NODES},
+    "controllers": {"footstep_planner": ("footstep_planner",), "controllers": CONTROLLERS,
+                    "sim_bridge": ("sim_bridge",)},
+    "all": {"footstep_planner": ("footstep_planner",),
+            "container": (*CONTROLLERS, "sim_bridge")},
+}
+CONTAINER_MODULE = "cp_walking.nodes.container"
 EXTRA_TIME = 0.5  # [s] after the plan's end, as run_walk
 TICK = 1e-3  # [s]
 
@@ -62,7 +73,21 @@ def executable(name: str) -> list[str]:
     if exe.exists():
         return [str(exe)]
     found = shutil.which(name)
-    return [found] if found else [sys.executable, "-m", MODULES[name]]
+    module = CONTAINER_MODULE if name == "container" else MODULES[name]
+    return [found] if found else [sys.executable, "-m", module]
+
+
+def process_command(proc: str, nodes: tuple[str, ...], params_file: Path,
+                    overrides: dict[str, dict[str, str]], wrap: object = None) -> list[str]:
+    """Command line of one process of a layout. A container gets its nodes as arguments and
+    each node's overrides as ``-p NODE:NAME:=VALUE``; ``wrap(proc, module)`` (the recording's
+    publication counter) replaces the executable."""
+    if len(nodes) == 1:
+        exe = executable(proc) if wrap is None else wrap(proc, MODULES[proc])  # type: ignore[operator]
+        return node_command(exe, params_file, overrides[proc])
+    exe = executable("container") if wrap is None else wrap(proc, CONTAINER_MODULE)  # type: ignore[operator]
+    per_node = {f"{n}:{k}": v for n in nodes for k, v in overrides[n].items()}
+    return node_command([*exe, *nodes], params_file, per_node)
 
 
 def _section(params_file: Path, node: str) -> dict:
@@ -235,9 +260,10 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                metrics_out: str | Path | None = None, record: str | None = None,
                use_sim_time: bool = True, domain_id: int | None = None,
                progress: bool = True, stall_timeout: float = 20.0,
-               record_overwrite: bool = False) -> LaunchResult:
+               record_overwrite: bool = False, compose: str = "none") -> LaunchResult:
     """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage,
-    3 a node died / the graph stalled, 130 interrupted."""
+    3 a node died / the graph stalled, 130 interrupted. ``compose`` picks the process layout
+    (:data:`LAYOUTS`)."""
     def say(msg: str) -> None:
         if progress:
             print(f"[launch] {msg}", file=sys.stderr, flush=True)
@@ -249,6 +275,10 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             check_output(record, record_overwrite)
         except FileExistsError as exc:
             return LaunchResult(2, message=str(exc))
+    if compose not in LAYOUTS:
+        return LaunchResult(2, message=f"--compose must be one of {sorted(LAYOUTS)}, got "
+                            f"'{compose}'")
+    layout = LAYOUTS[compose]
     params_file = Path(params_file)
     plan = load_plan(plan_path)
     cp_sec = _section(params_file, "cp_controller")
@@ -290,10 +320,13 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                 rec.start(rec_group, obs.node)
                 say(f"recorder started, recording to {record}")
             for name in NODES:
-                exe = executable(name) if rec is None else rec.wrap(name, MODULES[name])
-                cmd = node_command(exe, params_file, {"use_sim_time": sim, **overrides[name]})
-                proc = group.start(name, cmd)
-                say(f"started {name} (pid {proc.pid})")
+                overrides[name] = {"use_sim_time": sim, **overrides[name]}
+            for proc_name, nodes in layout.items():
+                cmd = process_command(proc_name, nodes, params_file, overrides,
+                                      None if rec is None else rec.wrap)
+                proc = group.start(proc_name, cmd)
+                say(f"started {proc_name} (pid {proc.pid})" if len(nodes) == 1 else
+                    f"started {proc_name}: {', '.join(nodes)} (pid {proc.pid})")
             say(f"ROS_DOMAIN_ID={domain_id}; waiting for the graph to connect "
                 f"({mode}, {controller}, {n} ticks)")
             last_progress = last_new = time.monotonic()
@@ -306,7 +339,11 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                 if dead:
                     d = dead[0]
                     result.code = 3
-                    result.message = f"node '{d.name}' died with exit code {d.returncode}"
+                    what = layout.get(d.name, (d.name,))
+                    result.message = (f"node '{d.name}' died with exit code {d.returncode}"
+                                      if len(what) == 1 else
+                                      f"process '{d.name}' ({', '.join(what)}) died with "
+                                      f"exit code {d.returncode}")
                     break
                 if group.stop_requested:
                     result.code, result.message = 130, "interrupted"
@@ -362,10 +399,11 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
              "steps_completed": 0, "steps_planned": n_steps, "note": str(exc),
              "duration_s": result.log.n * TICK}
     stats = json.loads(stats_file.read_text()) if stats_file.exists() else {}
-    m.update({"mode": mode, "wall_time_s": wall, "cpu_percent": cpu, "sim_bridge": stats,
+    m.update({"mode": mode, "compose": compose, "wall_time_s": wall, "cpu_percent": cpu,
+              "sim_bridge": stats,
               "real_time_factor": stats.get("real_time_factor", float("nan"))})
     if rec is not None:
-        m["recording"] = rec.finish(list(NODES))
+        m["recording"] = rec.finish(list(layout))
     result.metrics = m
     result.code = 1 if m["fell"] else 0
     if rec is not None:
@@ -392,7 +430,8 @@ def cmd_launch(args: object) -> int:
     try:
         res = run_launch(args.plan, args.controller, args.mode, args.duration,  # type: ignore[attr-defined]
                          args.params, args.metrics, args.record,  # type: ignore[attr-defined]
-                         record_overwrite=args.overwrite)  # type: ignore[attr-defined]
+                         record_overwrite=args.overwrite,  # type: ignore[attr-defined]
+                         compose=args.compose)  # type: ignore[attr-defined]
     except (PlanError, OSError) as exc:
         print(f"cp-walking launch: {exc}", file=sys.stderr)
         return 2
@@ -412,5 +451,9 @@ def add_parser(sub: object, default_plan: str, default_params: str) -> None:
     p.add_argument("--record", metavar="BAG_DIR", help="record every graph topic into an "
                    "MCAP bag (rosbag2 folder)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing BAG_DIR")
+    p.add_argument("--compose", choices=tuple(LAYOUTS), default="none",
+                   help="process layout: every node its own process (none), the three "
+                   "controllers in one container process (controllers), or the controllers "
+                   "and the sim bridge in one (all); same nodes and topics")
     p.add_argument("--metrics", help="write the metrics JSON here")
     p.set_defaults(func=cmd_launch)

@@ -89,6 +89,8 @@ SIM_BRIDGE_PARAMS = (
 class SimBridgeNode(GraphNode):
     """Owns :class:`BipedSim`; publishes the sensors of tick k, steps on its command."""
 
+    drives_loop = True
+
     def __init__(self) -> None:
         super().__init__("sim_bridge", SIM_BRIDGE_PARAMS)
         p = self.params
@@ -211,14 +213,14 @@ class SimBridgeNode(GraphNode):
         if self.stop_requested or not self.context.ok():
             return
         self.get_logger().info(f"graph connected; starting in {self.params['mode']} mode")
-        t0 = time.monotonic_ns()
+        t0, cpu0 = time.monotonic_ns(), time.thread_time_ns()
         try:
             if self.params["mode"] == LOCKSTEP:
                 self._run_lockstep()
             else:
                 self._run_realtime()
         finally:
-            self._report(time.monotonic_ns() - t0)
+            self._report(time.monotonic_ns() - t0, time.thread_time_ns() - cpu0)
         while not self.stop_requested and self.context.ok():  # max_ticks reached: idle
             lean.spin_once(50_000_000)
 
@@ -273,9 +275,11 @@ class SimBridgeNode(GraphNode):
                 self.stats["overruns"] += 1
                 t_next = time.monotonic_ns()
 
-    def _report(self, wall_ns: int) -> None:
+    def _report(self, wall_ns: int, cpu_ns: int) -> None:
         s = self.stats
         s["wall_s"] = wall_ns * 1e-9
+        # CPU of the loop thread per tick (in a container: the nodes it serves included)
+        s["loop_cpu_us_per_tick"] = cpu_ns * 1e-3 / self.k if self.k else None
         s["sim_time_s"] = self.k * TICK_NS * 1e-9
         s["rate_hz"] = self.k / s["wall_s"] if wall_ns > 0 else 0.0
         s["real_time_factor"] = s["sim_time_s"] / s["wall_s"] if wall_ns > 0 else 0.0

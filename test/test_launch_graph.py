@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cp_walking.footsteps import load_plan
-from cp_walking.launch_graph import NODES, run_launch
+from cp_walking.launch_graph import LAYOUTS, NODES, run_launch
 from cp_walking.params import CONFIG_DIR
 from cp_walking.walking_loop import run_walk
 
@@ -25,8 +25,6 @@ def runs() -> tuple:
     graph = run_launch(PAPER, "extended", "lockstep", domain_id=60 + os.getpid() % 20,
                        progress=False)
     return ref, graph
-
-
 
 
 def test_graph_com_trajectory_is_bit_identical_to_run_walk(runs: tuple) -> None:
@@ -57,3 +55,34 @@ def test_graph_walks_the_paper_plan(runs: tuple) -> None:
     assert m["cp_error_mean_abs_x_mm"] < CP_ERROR_BOUND_MM
     assert m["cp_error_mean_abs_y_mm"] < CP_ERROR_BOUND_MM
     assert graph.code == 0
+
+
+@pytest.mark.parametrize("compose,duration", [("all", None), ("controllers", 1.2)])
+def test_composed_graph_is_bit_identical_to_run_walk(runs: tuple, compose: str,
+                                                     duration: float | None) -> None:
+    """The nodes in a container (one process, shared loop, in-process delivery) are the same
+    graph: the same trajectory, bit for bit (the whole walk with everything composed)."""
+    ref, _ = runs
+    res = run_launch(PAPER, "extended", "lockstep", duration, progress=False,
+                     domain_id=60 + (os.getpid() + 7) % 20, compose=compose)
+    assert res.log is not None, res.message
+    assert {e.name for e in res.exits} == set(LAYOUTS[compose])
+    assert all(e.returncode == 0 for e in res.exits), res.exits
+    assert res.metrics["sim_bridge"]["timeouts"] == 0
+    n = res.log.n
+    assert n == (ref.log.n if duration is None else round(duration * 1000))
+    for col in ("com", "com_true", "cp", "zmp_desired", "com_cmd"):
+        assert np.array_equal(ref.log.column(col)[:n], res.log.column(col)), col
+    if duration is None:
+        for key in ("fell", "steps_completed", "cp_error_mean_abs_x_mm"):
+            assert res.metrics[key] == ref.metrics[key], key
+
+
+def test_container_rejects_unknown_nodes() -> None:
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "cp_walking.nodes.container", "state_estimator",
+                        "footstep_planner"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2
+    assert "unknown node(s) ['footstep_planner']" in r.stderr

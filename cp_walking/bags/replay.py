@@ -16,7 +16,7 @@ from cp_walking.bags.reader import BagError, BagInfo, check_types, iter_raw, ope
 from cp_walking.bags.topics import msg_class
 from cp_walking.nodes.messages import CLOCK
 
-ACK_WAIT_S = 3.0  # [s] how long replay waits at the end for subscribers to acknowledge
+ACK_WAIT_S = 4.0  # [s] how long replay waits at the end for subscribers to acknowledge
 
 
 def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
@@ -24,11 +24,10 @@ def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
            max_loops: int | None = None) -> int:
     """Publish the bag; returns the number of messages published. See the module doc."""
     import rclpy
-    from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    from cp_walking.nodes.ros_common import ns_to_time
+    from cp_walking.nodes.ros_common import flush_publishers, ns_to_time
 
     if rate <= 0 or rate != rate:
         raise ValueError(f"--rate must be > 0, got {rate}")
@@ -75,13 +74,9 @@ def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
             loops += 1
             if not loop or (max_loops is not None and loops >= max_loops):
                 break
-        # let reliable subscribers take the last messages (a dead subscriber never acks:
-        # bounded to ACK_WAIT_S in total)
-        deadline = time.monotonic() + ACK_WAIT_S
-        for pub in pubs.values():
-            left = deadline - time.monotonic()
-            if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
-                break
+        # let reliable subscribers take the last messages and repairs (a dead subscriber
+        # never acks: bounded to ACK_WAIT_S)
+        flush_publishers(node, ACK_WAIT_S)
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)

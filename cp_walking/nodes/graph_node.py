@@ -21,6 +21,10 @@ from cp_walking.nodes.ros_common import LATCHED_QOS, LeanLoop, LoopNode, declare
 class GraphNode(LoopNode):
     """LoopNode with validated parameters (:attr:`params`) and the plan subscription."""
 
+    #: its :meth:`run` paces the loop itself (the sim bridge); in a container it drives the
+    #: shared loop, the other nodes are served from inside its waits
+    drives_loop = False
+
     def __init__(self, node_name: str, specs: Sequence[Any]) -> None:
         super().__init__(node_name)
         self.params: dict[str, Any] = declare_parameters(self, specs)

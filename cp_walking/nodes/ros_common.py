@@ -228,19 +228,23 @@ class LoopNode(Node):
 
 
 class LeanLoop:
-    """Block on a node's subscriptions with one reused rcl wait set; take and dispatch.
+    """Block on the subscriptions of one or several nodes with one reused rcl wait set; take
+    and dispatch.
 
     Faster than the default executor (no per-wake rebuild of the wait set, no coroutines).
-    Serves the node's subscriptions (including rclpy's /clock TimeSource when use_sim_time is
+    Serves the nodes' subscriptions (including rclpy's /clock TimeSource when use_sim_time is
     set) and services (parameter services) present at the first wait (see :meth:`rebuild`);
     timers are NOT served. ``on_timeout()`` is called after ``timeout_sec`` without any message
-    (the timeout also bounds the reaction time to SIGINT/SIGTERM handlers). Uses rclpy's
+    (the timeout also bounds the reaction time to SIGINT/SIGTERM handlers). Several nodes of
+    one process (:mod:`cp_walking.nodes.container`) share one loop, so a message published by
+    one is taken by the next in the same thread (Fast DDS intra-process delivery). Uses rclpy's
     implementation WaitSet, as ``rclpy.wait_for_message`` does (rclpy 7 has no public one).
     """
 
-    def __init__(self, node: LoopNode, *, timeout_sec: float = 0.1,
+    def __init__(self, node: LoopNode | Sequence[LoopNode], *, timeout_sec: float = 0.1,
                  on_timeout: Callable[[], None] | None = None, conflate: bool = False) -> None:
-        self.node = node
+        self.nodes: tuple[LoopNode, ...] = tuple(node) if isinstance(node, Sequence) \
+            else (node,)
         #: dispatch only the newest queued message of each subscription (a node that fell
         #: behind in real-time mode skips to the latest tick; lockstep queues hold one)
         self.conflate = conflate
@@ -248,15 +252,19 @@ class LeanLoop:
         self.on_timeout = on_timeout
         self._built = False
 
+    @property
+    def stop_requested(self) -> bool:
+        """A stop was requested on any of the nodes."""
+        return any(n.stop_requested for n in self.nodes)
+
     def rebuild(self) -> None:
-        """Re-read the node's subscriptions/services (call after creating new ones)."""
-        node = self.node
-        self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback)
-                      for s in node.subscriptions]
-        self._srvs = [(s, s.handle.pointer) for s in node.services]
-        self._gc = node.stop_guard.handle
-        self._ws = _rclpy.WaitSet(len(self._subs), 1, 0, 0, len(self._srvs), 0,
-                                  node.context.handle)
+        """Re-read the nodes' subscriptions/services (call after creating new ones)."""
+        subs = [s for n in self.nodes for s in n.subscriptions]
+        self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback) for s in subs]
+        self._srvs = [(s, s.handle.pointer) for n in self.nodes for s in n.services]
+        self._gcs = [n.stop_guard.handle for n in self.nodes]
+        self._ws = _rclpy.WaitSet(len(self._subs), len(self._gcs), 0, 0, len(self._srvs), 0,
+                                  self.nodes[0].context.handle)
         self._built = True
 
     def spin_once(self, timeout_ns: int | None = None) -> int:
@@ -269,7 +277,8 @@ class LeanLoop:
             ws.add_subscription(handle)
         for srv, _ in self._srvs:
             ws.add_service(srv.handle)
-        ws.add_guard_condition(self._gc)
+        for gc in self._gcs:
+            ws.add_guard_condition(gc)
         ws.wait(self.timeout_ns if timeout_ns is None else timeout_ns)
         ready = ws.get_ready_entities("subscription")
         n = 0
@@ -293,27 +302,32 @@ class LeanLoop:
         return n
 
     def run(self) -> None:
-        """Loop until the node's stop is requested or the context shuts down."""
-        node = self.node
-        while not node.stop_requested and node.context.ok():
+        """Loop until a stop is requested on a node or the context shuts down."""
+        ctx = self.nodes[0].context
+        while not self.stop_requested and ctx.ok():
             if self.spin_once() == 0 and self.on_timeout is not None \
-                    and not node.stop_requested:
+                    and not self.stop_requested:
                 self.on_timeout()
 
 
 def flush_publishers(node: Node, budget_s: float = 0.5) -> bool:
-    """Before a node is destroyed: wait (at most ``budget_s`` in all) until every reliable
-    reader acknowledged every sample, so a recorder still gets the retransmissions of what it
-    missed (a destroyed writer takes its history along). True if all were acknowledged."""
+    """Before a node is destroyed: wait (at most ``budget_s``) until every reliable reader
+    acknowledged every sample of every publisher, so a recorder still gets the retransmissions
+    of what it missed (a destroyed writer takes its history along). All publishers are polled
+    together: a dead reader that never acks one of them does not starve the others' repairs.
+    True if all were acknowledged."""
     end = time.monotonic() + budget_s
-    ok = True
-    for pub in list(node.publishers):
-        left = end - time.monotonic()
-        try:
-            ok = pub.wait_for_all_acked(Duration(nanoseconds=max(0, int(left * 1e9)))) and ok
-        except (_rclpy.RCLError, _rclpy.InvalidHandle):  # context already shut down
-            return False
-    return ok
+    now = Duration(nanoseconds=0)
+    pending = list(node.publishers)
+    try:
+        while pending:
+            pending = [p for p in pending if not p.wait_for_all_acked(now)]
+            if not pending or time.monotonic() >= end:
+                break
+            time.sleep(0.01)
+    except (_rclpy.RCLError, _rclpy.InvalidHandle):  # context already shut down
+        return False
+    return not pending
 
 
 def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) -> None:
@@ -323,27 +337,37 @@ def run_node(node_factory: Callable[[], Node], args: list[str] | None = None) ->
     destroyed and rclpy shut down. The node's loop is ``node.run()`` if it has one, else a
     SingleThreadedExecutor spin until a stop is requested.
     """
+    run_nodes([node_factory], args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,
+              loop: Callable[[list[Node]], None] | None = None) -> None:
+    """:func:`run_node` for several nodes in one process: ``loop(nodes)`` runs them (default:
+    the single node's loop). SIGINT/SIGTERM request a stop on every node."""
     stop = threading.Event()
     holder: list[Node] = []
 
     def on_signal(signum: int, _frame: object) -> None:
         stop.set()
-        if holder and hasattr(holder[0], "request_stop"):
-            holder[0].request_stop()
+        for n in holder:
+            if hasattr(n, "request_stop"):
+                n.request_stop()
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     code = 0
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        node = node_factory()
-        holder.append(node)
-        if stop.is_set() and hasattr(node, "request_stop"):
-            node.request_stop()
-        if hasattr(node, "run"):
-            node.run()
+        for factory in factories:
+            holder.append(factory())
+            if stop.is_set() and hasattr(holder[-1], "request_stop"):
+                holder[-1].request_stop()
+        if loop is not None:
+            loop(holder)
+        elif hasattr(holder[0], "run"):
+            holder[0].run()
         else:
             executor = SingleThreadedExecutor()
-            executor.add_node(node)
+            executor.add_node(holder[0])
             while not stop.is_set() and rclpy.ok():
                 executor.spin_once(timeout_sec=0.1)
             executor.shutdown(timeout_sec=0.0)
