@@ -63,6 +63,42 @@ class Echo(LoopNode):
 run_node(Echo)
 """
 
+SHARED_LOOP = """
+import threading, time
+import rclpy
+from rcl_interfaces.srv import GetParameters
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Float64MultiArray
+from cp_walking.nodes.ros_common import GRAPH_QOS, LeanLoop, LoopNode
+rclpy.init()
+a, b = LoopNode("probe_a"), LoopNode("probe_b")
+a.declare_parameter("gain", 2.5)
+pub = a.create_publisher(Float64MultiArray, "/shared", GRAPH_QOS)
+got = []
+b.create_subscription(Float64MultiArray, "/shared", lambda m: got.append(m.data[0]), GRAPH_QOS)
+loop = LeanLoop([a, b], timeout_sec=0.05)
+th = threading.Thread(target=loop.run)
+th.start()
+ctx = rclpy.Context()
+rclpy.init(context=ctx)
+c = rclpy.create_node("probe_client", context=ctx)
+cli = c.create_client(GetParameters, "/probe_a/get_parameters")
+assert cli.wait_for_service(timeout_sec=10.0)
+ex = SingleThreadedExecutor(context=ctx)
+ex.add_node(c)
+fut = cli.call_async(GetParameters.Request(names=["gain"]))
+ex.spin_until_future_complete(fut, timeout_sec=10.0)
+for k in range(3):
+    pub.publish(Float64MultiArray(data=[k + 0.5]))
+t_end = time.monotonic() + 10
+while len(got) < 3 and time.monotonic() < t_end:
+    time.sleep(0.01)
+print("GAIN", fut.result().values[0].double_value, "GOT", got, flush=True)
+b.request_stop()
+th.join(timeout=5)
+print("STOPPED", not th.is_alive(), flush=True)
+"""
+
 
 def run_probe(code: str, *ros_args: str) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, ROS_DOMAIN_ID=str((os.getpid() * 7 + next(_DOMAINS)) % 100 + 1),
@@ -102,6 +138,15 @@ def test_lean_loop_dispatches_messages_and_timeouts_and_stops():
     out = run_probe(LOOP_NODE)
     assert out.returncode == 0, out.stderr
     assert "GOT [0.0, 1.0, 2.0, 3.0, 4.0] TIMEOUTS>0 True" in out.stdout
+
+
+def test_shared_lean_loop_serves_two_nodes_and_their_parameter_services():
+    """The container's loop: one wait set over two nodes; a stop on either ends it; the
+    parameter services (polled outside the wait set) still answer."""
+    out = run_probe(SHARED_LOOP)
+    assert out.returncode == 0, out.stderr
+    assert "GAIN 2.5 GOT [0.5, 1.5, 2.5]" in out.stdout
+    assert "STOPPED True" in out.stdout
 
 
 LAYOUT = LabelledLayout(("stamp_ns", "com_x", "com_y"))

@@ -227,6 +227,9 @@ class LoopNode(Node):
             executor.shutdown(timeout_sec=0.0)
 
 
+SERVICE_POLL_NS = 20_000_000  # [ns] LeanLoop's service poll period
+
+
 class LeanLoop:
     """Block on the subscriptions of one or several nodes with one reused rcl wait set; take
     and dispatch.
@@ -234,7 +237,10 @@ class LeanLoop:
     Faster than the default executor (no per-wake rebuild of the wait set, no coroutines).
     Serves the nodes' subscriptions (including rclpy's /clock TimeSource when use_sim_time is
     set) and services (parameter services) present at the first wait (see :meth:`rebuild`);
-    timers are NOT served. ``on_timeout()`` is called after ``timeout_sec`` without any message
+    timers are NOT served. Services stay out of the wait set (a node has six parameter
+    services: adding them every tick cost more than the tick's own messages); they are polled
+    after a wait, at most every ``SERVICE_POLL_NS``, so a request waits at most one
+    ``timeout_sec``. ``on_timeout()`` is called after ``timeout_sec`` without any message
     (the timeout also bounds the reaction time to SIGINT/SIGTERM handlers). Several nodes of
     one process (:mod:`cp_walking.nodes.container`) share one loop, so a message published by
     one is taken by the next in the same thread (Fast DDS intra-process delivery). Uses rclpy's
@@ -261,9 +267,10 @@ class LeanLoop:
         """Re-read the nodes' subscriptions/services (call after creating new ones)."""
         subs = [s for n in self.nodes for s in n.subscriptions]
         self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback) for s in subs]
-        self._srvs = [(s, s.handle.pointer) for n in self.nodes for s in n.services]
+        self._srvs = [s for n in self.nodes for s in n.services]
+        self._next_service_poll = 0
         self._gcs = [n.stop_guard.handle for n in self.nodes]
-        self._ws = _rclpy.WaitSet(len(self._subs), len(self._gcs), 0, 0, len(self._srvs), 0,
+        self._ws = _rclpy.WaitSet(len(self._subs), len(self._gcs), 0, 0, 0, 0,
                                   self.nodes[0].context.handle)
         self._built = True
 
@@ -275,8 +282,6 @@ class LeanLoop:
         ws.clear_entities()
         for handle, _, _, _, _ in self._subs:
             ws.add_subscription(handle)
-        for srv, _ in self._srvs:
-            ws.add_service(srv.handle)
         for gc in self._gcs:
             ws.add_guard_condition(gc)
         ws.wait(self.timeout_ns if timeout_ns is None else timeout_ns)
@@ -291,14 +296,12 @@ class LeanLoop:
                 if info is not None:
                     callback(info[0])
                     n += 1
-        if self._srvs:
-            ready_srv = ws.get_ready_entities("service")
-            for srv, pointer in self._srvs:
-                if pointer in ready_srv:
-                    request, header = srv.handle.service_take_request(srv.srv_type.Request)
-                    if header is not None:
-                        srv.send_response(srv.callback(request, srv.srv_type.Response()),
-                                          header)
+        if self._srvs and (now := time.monotonic_ns()) >= self._next_service_poll:
+            self._next_service_poll = now + SERVICE_POLL_NS
+            for srv in self._srvs:
+                request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                if header is not None:
+                    srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
         return n
 
     def run(self) -> None:
