@@ -230,3 +230,14 @@ def test_recorder_resubscribes_volatile_for_a_volatile_publisher(tmp_path: Path)
         os.killpg(group.procs["rec"].pid, signal.SIGINT)
         assert group.procs["rec"].wait(timeout=20) == 0
     assert open_bag(out).counts == {"/joint_states": 50}
+
+
+def test_recording_a_composed_graph_loses_nothing(tmp_path: Path) -> None:
+    """--compose all: the container starts slower and the recorder matches its writers (and
+    the planner's) later; the transient-local histories must still hand over every sample."""
+    res = run_launch(CONFIG_DIR / "paper_plan.yaml", duration=1.0, record=str(tmp_path / "b"),
+                     progress=False, domain_id=1 + (os.getpid() + 53) % 100, compose="all")
+    assert res.code == 0, res.message
+    rec = res.metrics["recording"]
+    assert rec["lost_total"] == 0, {t: c for t, c in rec["topics"].items() if c["lost"]}
+    assert rec["topics"]["/joint_states"]["recorded"] == 1000

@@ -26,7 +26,7 @@ GRAPH_TOPICS: dict[str, str] = {
     m.GROUND_TRUTH: "std_msgs/msg/Float64MultiArray",
 }
 #: topics whose publishers in this graph offer TRANSIENT_LOCAL: all of them (GRAPH_QOS,
-#: SENSOR_PUB_QOS, LATCHED_QOS). A transient-local reader that matches a writer late (discovery
+#: SENSOR_PUB_QOS, LATCHED_PUB_QOS). A transient-local reader that matches a writer late (discovery
 #: under load) still gets the writer's history; it does not match a volatile writer (a
 #: ros2_control broadcaster, say), which the recorder detects and resubscribes volatile.
 TRANSIENT_TOPICS = frozenset(GRAPH_TOPICS)

@@ -16,7 +16,7 @@ from std_msgs.msg import String
 from cp_walking.footsteps import PlanError, load_plan
 from cp_walking.nodes.messages import FOOTSTEP_PLAN, plan_to_msg
 from cp_walking.nodes.ros_common import (
-    LATCHED_QOS,
+    LATCHED_PUB_QOS,
     LoopNode,
     ParameterError,
     ParamSpec,
@@ -46,7 +46,7 @@ class FootstepPlannerNode(LoopNode):
             raise ParameterError(f"node 'footstep_planner': parameter 'plan_file' = "
                                  f"'{path}': invalid plan: {exc}") from None
         self.msg = plan_to_msg(plan)
-        self.pub = self.create_publisher(String, FOOTSTEP_PLAN, LATCHED_QOS)
+        self.pub = self.create_publisher(String, FOOTSTEP_PLAN, LATCHED_PUB_QOS)
         self.pub.publish(self.msg)
         self.create_timer(p["publish_period"], lambda: self.pub.publish(self.msg))
         self.get_logger().info(f"publishing {path} ({len(plan.steps)} steps) on {FOOTSTEP_PLAN}")

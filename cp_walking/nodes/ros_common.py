@@ -63,6 +63,13 @@ SENSOR_PUB_QOS = GRAPH_QOS
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Publisher side of the latched plan: the last 10 re-publications stay in the writer's
+#: history, so a recorder matched late (endpoint discovery under load can take more than the
+#: 1 s re-publication period) still records every one; a depth-1 LATCHED_QOS reader (a node)
+#: gets only the newest, as before.
+LATCHED_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # --------------------------------------------------------------------------------------------
 # Parameters
