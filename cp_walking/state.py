@@ -37,6 +37,10 @@ _STATE_SPEC = (
     ("left_foot", 4), ("right_foot", 4), ("anchor_left", 1),
 )
 STATE_FIELDS, _STATE_SLICES = _layout(_STATE_SPEC)
+_STATE_VECTOR_SLICES = tuple(_STATE_SLICES[n] for n in (
+    "com", "com_vel", "cp", "zmp", "force", "moment_terms", "left_foot", "right_foot"))
+_STATE_SCALAR_INDEX = tuple(_STATE_SLICES[n].start for n in (
+    "t", "omega", "zmp_valid", "z_ddot", "contact", "anchor_left"))
 
 
 @dataclass
@@ -94,22 +98,30 @@ class EstimatedState:
 
     @classmethod
     def from_array(cls, a: np.ndarray) -> EstimatedState:
-        """Inverse of :meth:`to_array`; raises naming the field on a NaN/inf."""
-        a = np.asarray(a, dtype=float)
-        if a.shape != (len(STATE_FIELDS),):
-            raise ValueError(f"state vector has {a.size} values, expected {len(STATE_FIELDS)}")
-        s = _STATE_SLICES
-        for name, sl in s.items():
-            require_finite(f"state.{name}", a[sl])
-        return cls(
-            t=float(a[0]), com=a[s["com"]].copy(), com_vel=a[s["com_vel"]].copy(),
-            cp=a[s["cp"]].copy(), omega=float(a[s["omega"]][0]), zmp=a[s["zmp"]].copy(),
-            zmp_valid=bool(a[s["zmp_valid"]][0] > 0.5), force=a[s["force"]].copy(),
-            z_ddot=float(a[s["z_ddot"]][0]), moment_terms=a[s["moment_terms"]].copy(),
-            contact=_CONTACT_FROM_CODE[int(round(a[s["contact"]][0]))],
-            left_foot=a[s["left_foot"]].copy(),
-            right_foot=a[s["right_foot"]].copy(), anchor_left=bool(a[s["anchor_left"]][0] > 0.5),
-        )
+        """Inverse of :meth:`to_array`; raises naming the field on a NaN/inf.
+
+        1 kHz path: one finiteness test of the whole vector (per field only to name a bad
+        one), one copy; the vector fields are views of that private copy."""
+        a = _checked_copy(a, len(STATE_FIELDS), "state", _STATE_SLICES)
+        v = a.tolist()
+        com, vel, cp, zmp, force, moments, left, right = map(a.__getitem__, _STATE_VECTOR_SLICES)
+        t, omega, valid, z_ddot, contact, anchor = (v[i] for i in _STATE_SCALAR_INDEX)
+        return cls(t=t, com=com, com_vel=vel, cp=cp, omega=omega, zmp=zmp,
+                   zmp_valid=valid > 0.5, force=force, z_ddot=z_ddot, moment_terms=moments,
+                   contact=_CONTACT_FROM_CODE[int(round(contact))], left_foot=left,
+                   right_foot=right, anchor_left=anchor > 0.5)
+
+
+def _checked_copy(a: np.ndarray, n: int, what: str, slices: dict[str, slice]) -> np.ndarray:
+    """A float64 copy of the flat vector ``a`` of ``n`` values; ValueError on a wrong size,
+    NonFiniteInputError naming the first non-finite field (``what.field``)."""
+    a = np.array(a, dtype=float)
+    if a.shape != (n,):
+        raise ValueError(f"{what} vector has {a.size} values, expected {n}")
+    if not math.isfinite(a.dot(a)):  # a sum of squares is finite iff every entry is ...
+        for name, sl in slices.items():  # ... or it overflowed: the exact check decides
+            require_finite(f"{what}.{name}", a[sl])
+    return a
 
 
 _CMD_SPEC = (
@@ -151,18 +163,15 @@ class CpCommand:
 
     @classmethod
     def from_array(cls, a: np.ndarray) -> CpCommand:
-        """Inverse of :meth:`to_array`; raises naming the field on a NaN/inf."""
-        a = np.asarray(a, dtype=float)
-        if a.shape != (len(CP_COMMAND_FIELDS),):
-            raise ValueError(f"CP command has {a.size} values, expected {len(CP_COMMAND_FIELDS)}")
+        """Inverse of :meth:`to_array`; raises naming the field on a NaN/inf (one test of
+        the whole vector, one copy, views: see :meth:`EstimatedState.from_array`)."""
+        a = _checked_copy(a, len(CP_COMMAND_FIELDS), "cp_command", _CMD_SLICES)
+        v = a.tolist()
         s = _CMD_SLICES
-        for name, sl in s.items():
-            require_finite(f"cp_command.{name}", a[sl])
-        return cls(
-            t=float(a[0]), xi_d=a[s["xi_d"]].copy(), xi_target=a[s["xi_target"]].copy(),
-            zmp_desired=a[s["zmp_desired"]].copy(), zmp_projected=a[s["zmp_projected"]].copy(),
-            projected=bool(a[s["projected"]][0] > 0.5), segment=int(round(a[s["segment"]][0])),
-        )
+        return cls(t=v[0], xi_d=a[s["xi_d"]], xi_target=a[s["xi_target"]],
+                   zmp_desired=a[s["zmp_desired"]], zmp_projected=a[s["zmp_projected"]],
+                   projected=v[s["projected"].start] > 0.5,
+                   segment=int(round(v[s["segment"].start])))
 
 
 def check_state(state: EstimatedState) -> None:

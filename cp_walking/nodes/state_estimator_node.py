@@ -67,9 +67,7 @@ class StateEstimatorNode(GraphNode):
     def _tick(self, tick: int) -> None:
         self._last_tick = tick
         try:
-            frame = self._frames.frame()
-            frame.check()
-            state = self.estimator.update(frame)
+            state = self.estimator.update(self._frames.frame())  # checks the frame first
             self.pub.publish(STATE_LAYOUT.pack_raw(state.to_array(self._state), self._enc))
         except (NonFiniteInputError, EstimationError, ValueError) as exc:
             self.get_logger().error(f"tick {tick}: sensor frame rejected, no state published: "
