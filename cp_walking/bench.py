@@ -120,15 +120,17 @@ def core_timing(plan: FootstepPlan, controller: str,
 
 
 def graph_run(mode: str, duration: float, record: str | None = None,
-              compose: str = "none") -> dict[str, Any]:
-    """One ``run_launch`` of the paper plan; its bridge statistics and CPU per process."""
+              compose: str = "none", metrics: bool = True) -> dict[str, Any]:
+    """One ``run_launch`` of the paper plan; its bridge statistics and CPU per process.
+    ``metrics=False``: the launcher observes only the ground truth (``--no-metrics``)."""
     from cp_walking.launch_graph import run_launch
 
     res = run_launch(CONFIG_DIR / "paper_plan.yaml", "extended", mode, duration,
                      record=record, progress=False, domain_id=80 + os.getpid() % 15,
-                     compose=compose)
+                     compose=compose, metrics=metrics)
     m = res.metrics or {}
     return {"code": res.code, "message": res.message, "compose": compose,
+            "observed": "4 topics" if metrics else "ground truth",
             "stats": m.get("sim_bridge", {}), "cpu_percent": m.get("cpu_percent", {}),
             "fell": m.get("fell")}
 
@@ -137,7 +139,7 @@ def layout_figures(run: dict[str, Any]) -> dict[str, Any]:
     """The per-layout row of the bench: RTF/rate, command latency, loop-thread CPU."""
     st = run["stats"]
     ms = st.get("latency_median_ms")
-    return {"compose": run["compose"], "code": run["code"],
+    return {"compose": run["compose"], "observed": run["observed"], "code": run["code"],
             "rtf": st.get("real_time_factor"), "rate_hz": st.get("rate_hz"),
             "latency_us_median": None if ms is None else 1e3 * ms,
             "latency_us_p99": None if ms is None else 1e3 * st["latency_p99_ms"],
@@ -210,15 +212,19 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
         out["realtime_overruns"] = rs.get("overruns")
         # the same graph in other process layouts (cp-walking launch --compose), side by side
         out["layouts"] = {"lockstep": [layout_figures(lock)], "realtime": [layout_figures(rt)]}
-        for compose in ("controllers", "all"):
-            say(f"graph: lockstep, --compose {compose}, {dur} s")
-            out["layouts"]["lockstep"].append(layout_figures(
-                graph_run("lockstep", dur, compose=compose)))
-        say(f"graph: realtime, --compose all, {dur} s")
-        out["layouts"]["realtime"].append(layout_figures(graph_run("realtime", dur,
-                                                                   compose="all")))
+        # ... and without the launcher's three other observed topics (--no-metrics): the
+        # graph's own speed, the observer's cost being the difference
+        for mode, compose, metrics in (("lockstep", "controllers", True),
+                                       ("lockstep", "all", True), ("lockstep", "none", False),
+                                       ("lockstep", "all", False), ("realtime", "all", True),
+                                       ("realtime", "all", False)):
+            say(f"graph: {mode}, --compose {compose}{'' if metrics else ' --no-metrics'}, "
+                f"{dur} s")
+            out["layouts"][mode].append(layout_figures(
+                graph_run(mode, dur, compose=compose, metrics=metrics)))
         out["graph_lockstep_rtf_by_layout"] = {
-            r["compose"]: r["rtf"] for r in out["layouts"]["lockstep"]}
+            r["compose"] + ("" if r["observed"] == "4 topics" else ", ground truth only"):
+            r["rtf"] for r in out["layouts"]["lockstep"]}
         say(f"graph: lockstep with --record, {dur} s")
         with tempfile.TemporaryDirectory(prefix="cp_walking_bench_") as tmp:
             rec = graph_run("lockstep", dur, record=str(Path(tmp) / "bag"))
@@ -271,12 +277,12 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
     if "layouts" in r:
         p()
         p("process layouts (cp-walking launch --compose), paper plan, extended:")
-        w = [9, 12, 6, 8, 11, 11, 13, 10]
-        p(_row(["mode", "compose", "RTF", "rate Hz", "lat med us", "lat p99 us",
+        w = [9, 12, 13, 6, 8, 11, 11, 13, 10]
+        p(_row(["mode", "compose", "observed", "RTF", "rate Hz", "lat med us", "lat p99 us",
                 "loop cpu us/t", "unanswered"], w))
         for mode, rows in r["layouts"].items():
             for x in rows:
-                p(_row([mode, x["compose"], f(x["rtf"], 2), f(x["rate_hz"], 0),
+                p(_row([mode, x["compose"], x["observed"], f(x["rtf"], 2), f(x["rate_hz"], 0),
                         f(x["latency_us_median"], 0), f(x["latency_us_p99"], 0),
                         f(x["loop_cpu_us_per_tick"], 0), f(x["unanswered"])], w))
     p()

@@ -148,9 +148,10 @@ def build_log(plan: FootstepPlan, walk_start: float, rows: dict[str, np.ndarray]
 
 
 class _Observer:
-    """rclpy side of the launcher: collects the four observed topics by tick."""
+    """rclpy side of the launcher: collects the four observed topics by tick (or only the
+    ground truth, ``metrics=False``: progress and falls, no metrics, one delivery per tick)."""
 
-    def __init__(self, domain_id: int, n: int) -> None:
+    def __init__(self, domain_id: int, n: int, metrics: bool = True) -> None:
         import rclpy
         from std_msgs.msg import Float64MultiArray
 
@@ -175,6 +176,8 @@ class _Observer:
                      "cp": np.full((n, len(CP_COMMAND_FIELDS)), np.nan),
                      "com": np.full((n, len(COM_COMMAND_LAYOUT.names)), np.nan),
                      "gt": np.full((n, len(GROUND_TRUTH_LAYOUT.names)), np.nan)}
+        if not metrics:
+            self.rows = {"gt": self.rows["gt"]}
         self.count = dict.fromkeys(self.rows, 0)
         self.fallen_at: int | None = None
         self.last_tick = -1
@@ -198,7 +201,7 @@ class _Observer:
                                                  raw=True)
 
         self._subs = [sub("state", STATE, STATE_LAYOUT), sub("cp", CP_COMMAND, CP_COMMAND_LAYOUT),
-                      sub("com", COM_COMMAND, COM_COMMAND_LAYOUT)]
+                      sub("com", COM_COMMAND, COM_COMMAND_LAYOUT)] if metrics else []
         # The bridge starts stepping once the ground truth has its observers, so subscribe to
         # it only after the other three topics are matched: no tick is published before the
         # launcher listens (transient-local history alone proved racy under load).
@@ -260,10 +263,12 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                metrics_out: str | Path | None = None, record: str | None = None,
                use_sim_time: bool = True, domain_id: int | None = None,
                progress: bool = True, stall_timeout: float = 20.0,
-               record_overwrite: bool = False, compose: str = "none") -> LaunchResult:
+               record_overwrite: bool = False, compose: str = "none",
+               metrics: bool = True) -> LaunchResult:
     """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage,
     3 a node died / the graph stalled, 130 interrupted. ``compose`` picks the process layout
-    (:data:`LAYOUTS`)."""
+    (:data:`LAYOUTS`). ``metrics=False`` observes only the ground truth (the graph without
+    the launcher's three other 1 kHz subscriptions): run statistics and falls, no CP metrics."""
     def say(msg: str) -> None:
         if progress:
             print(f"[launch] {msg}", file=sys.stderr, flush=True)
@@ -310,7 +315,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             "controller": controller, "walk_start_time": walk_start, "mode": mode,
             "ticks": n, "params": params_file.read_text()})
         overrides["sim_bridge"]["min_observers"] = "2"  # the launcher and the recorder
-    obs = _Observer(domain_id, n)
+    obs = _Observer(domain_id, n, metrics)
     result = LaunchResult(0)
     cpu0: dict[str, tuple[int, float]] = {}
     t_start = time.monotonic()
@@ -364,6 +369,11 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                     say(f"sim t={seen * TICK:6.3f} s  step {steps} of {n_steps}  "
                         f"({seen + 1}/{n} ticks)")
                     last_progress = now
+            # the bridge writes its statistics once its last tick is stepped: wait for that
+            # (the last observed message precedes the last step)
+            t_stats = time.monotonic() + 5.0
+            while not result.code and not stats_file.exists() and time.monotonic() < t_stats:
+                time.sleep(0.01)
             hz = os.sysconf("SC_CLK_TCK")
             now = time.monotonic()
             cpu = {nm: 100.0 * (_cpu_ticks(p.pid) - cpu0[nm][0]) / hz / (now - cpu0[nm][1])
@@ -371,9 +381,9 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             if rec is not None:
                 from cp_walking.nodes.messages import COM_COMMAND, CP_COMMAND, GROUND_TRUTH, STATE
 
-                rec.settle(group, dict(zip((STATE, CP_COMMAND, COM_COMMAND, GROUND_TRUTH),
-                                    (obs.count[k] for k in ("state", "cp", "com", "gt")),
-                                    strict=True)))
+                topic_of = {"state": STATE, "cp": CP_COMMAND, "com": COM_COMMAND,
+                            "gt": GROUND_TRUTH}
+                rec.settle(group, {topic_of[k]: c for k, c in obs.count.items()})
             result.exits = group.shutdown()
             if rec is not None:
                 result.exits += rec_group.shutdown(timeout=10.0)
@@ -391,13 +401,16 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     else:
         k_end = n if obs.fallen_at is None else obs.fallen_at + 1
     rows = obs.rows_upto(min(k_end, n), lockstep)
-    result.log = build_log(plan, walk_start, rows, len(rows["state"]))
-    try:
-        m = walk_metrics(result.log, controller, n_steps)
-    except ValueError as exc:  # e.g. --duration shorter than walk_start_time
-        m = {"controller": controller, "fell": bool(obs.fallen_at is not None),
-             "steps_completed": 0, "steps_planned": n_steps, "note": str(exc),
-             "duration_s": result.log.n * TICK}
+    m = {"controller": controller, "fell": bool(obs.fallen_at is not None),
+         "steps_completed": None, "steps_planned": n_steps, "duration_s": len(rows["gt"]) * TICK}
+    if metrics:
+        result.log = build_log(plan, walk_start, rows, len(rows["state"]))
+        try:
+            m = walk_metrics(result.log, controller, n_steps)
+        except ValueError as exc:  # e.g. --duration shorter than walk_start_time
+            m.update(steps_completed=0, note=str(exc))
+    else:
+        m["note"] = "--no-metrics: only the ground truth was observed"
     stats = json.loads(stats_file.read_text()) if stats_file.exists() else {}
     m.update({"mode": mode, "compose": compose, "wall_time_s": wall, "cpu_percent": cpu,
               "sim_bridge": stats,
@@ -415,7 +428,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             result.message = f"recording failed: {r['error'] or r['recorder_exit_code']}"
             say(f"ERROR: {result.message}")
     say(f"done: {m['duration_s']:.2f} s simulated, fell={m['fell']}, steps "
-        f"{m['steps_completed']}/{n_steps}, lockstep timeouts {stats.get('timeouts')}, "
+        f"{'-' if m['steps_completed'] is None else m['steps_completed']}/{n_steps}, "
+        f"lockstep timeouts {stats.get('timeouts')}, "
         f"bridge RTF {m['real_time_factor']:.2f}")
     if metrics_out:
         Path(metrics_out).write_text(json.dumps(m, indent=2) + "\n")
@@ -431,7 +445,8 @@ def cmd_launch(args: object) -> int:
         res = run_launch(args.plan, args.controller, args.mode, args.duration,  # type: ignore[attr-defined]
                          args.params, args.metrics, args.record,  # type: ignore[attr-defined]
                          record_overwrite=args.overwrite,  # type: ignore[attr-defined]
-                         compose=args.compose)  # type: ignore[attr-defined]
+                         compose=args.compose,  # type: ignore[attr-defined]
+                         metrics=not args.no_metrics)  # type: ignore[attr-defined]
     except (PlanError, OSError) as exc:
         print(f"cp-walking launch: {exc}", file=sys.stderr)
         return 2
@@ -456,4 +471,7 @@ def add_parser(sub: object, default_plan: str, default_params: str) -> None:
                    "controllers in one container process (controllers), or the controllers "
                    "and the sim bridge in one (all); same nodes and topics")
     p.add_argument("--metrics", help="write the metrics JSON here")
+    p.add_argument("--no-metrics", action="store_true", help="observe only the ground truth "
+                   "(progress, falls, run statistics; no CP metrics): the graph without the "
+                   "launcher's other three 1 kHz subscriptions")
     p.set_defaults(func=cmd_launch)

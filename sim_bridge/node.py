@@ -294,8 +294,11 @@ class SimBridgeNode(GraphNode):
             s["period_jitter_us_median"] = float(np.median(dev))
             s["latency_samples"] = int(lat.size)
         self.get_logger().info("run statistics: " + json.dumps(s))
-        if self.params["stats_file"]:
-            Path(self.params["stats_file"]).write_text(json.dumps(s, indent=2) + "\n")
+        if self.params["stats_file"]:  # atomically: a launcher may be polling for it
+            out = Path(self.params["stats_file"])
+            tmp = out.with_name(out.name + ".tmp")
+            tmp.write_text(json.dumps(s, indent=2) + "\n")
+            tmp.replace(out)
 
 
 def main(args: list[str] | None = None) -> None:

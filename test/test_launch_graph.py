@@ -86,3 +86,14 @@ def test_container_rejects_unknown_nodes() -> None:
                         "footstep_planner"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert "unknown node(s) ['footstep_planner']" in r.stderr
+
+
+def test_launch_without_metrics_observes_only_the_ground_truth() -> None:
+    res = run_launch(PAPER, "extended", "lockstep", 0.6, progress=False,
+                     domain_id=60 + (os.getpid() + 11) % 20, compose="all", metrics=False)
+    assert res.code == 0, res.message
+    assert res.log is None
+    m = res.metrics
+    assert m["fell"] is False and m["steps_completed"] is None
+    assert m["sim_bridge"]["ticks"] == 600 and m["sim_bridge"]["timeouts"] == 0
+    assert m["real_time_factor"] > 0
