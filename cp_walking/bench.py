@@ -135,16 +135,57 @@ def graph_run(mode: str, duration: float, record: str | None = None,
             "fell": m.get("fell")}
 
 
-def layout_figures(run: dict[str, Any]) -> dict[str, Any]:
-    """The per-layout row of the bench: RTF/rate, command latency, loop-thread CPU."""
-    st = run["stats"]
-    ms = st.get("latency_median_ms")
-    return {"compose": run["compose"], "observed": run["observed"], "code": run["code"],
-            "rtf": st.get("real_time_factor"), "rate_hz": st.get("rate_hz"),
-            "latency_us_median": None if ms is None else 1e3 * ms,
-            "latency_us_p99": None if ms is None else 1e3 * st["latency_p99_ms"],
-            "loop_cpu_us_per_tick": st.get("loop_cpu_us_per_tick"),
-            "unanswered": st.get("unanswered"), "cpu_percent": run["cpu_percent"]}
+#: graph configurations of the bench: (key, mode, compose, launcher observes all 4 topics,
+#: record). Each runs ``repeats`` times, interleaved, so slow phases of this shared machine
+#: hit every configuration alike; the figures are medians over the repeats.
+GRAPH_CONFIGS: tuple[tuple[str, str, str, bool, bool], ...] = (
+    ("lockstep/none", "lockstep", "none", True, False),
+    ("lockstep/none/record", "lockstep", "none", True, True),
+    ("lockstep/controllers", "lockstep", "controllers", True, False),
+    ("lockstep/all", "lockstep", "all", True, False),
+    ("lockstep/none/gt-only", "lockstep", "none", False, False),
+    ("lockstep/all/gt-only", "lockstep", "all", False, False),
+    ("realtime/none", "realtime", "none", True, False),
+    ("realtime/all", "realtime", "all", True, False),
+    ("realtime/all/gt-only", "realtime", "all", False, False),
+)
+
+
+def layout_figures(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """Medians over the repeats of one configuration: RTF/rate, command latency, loop-thread
+    CPU, unanswered ticks, CPU per process (plus the RTF of every repeat)."""
+    def med(key: str, scale: float = 1.0) -> float | None:
+        v = [r["stats"][key] * scale for r in runs if r["stats"].get(key) is not None]
+        return float(np.median(v)) if v else None
+
+    cpu: dict[str, list[float]] = {}
+    for r in runs:
+        for name, c in r["cpu_percent"].items():
+            cpu.setdefault(name, []).append(c)
+    return {"compose": runs[0]["compose"], "observed": runs[0]["observed"],
+            "codes": [r["code"] for r in runs], "messages": [r["message"] for r in runs if
+                                                            r["message"]],
+            "rtf": med("real_time_factor"),
+            "rtf_runs": [r["stats"].get("real_time_factor") for r in runs],
+            "rate_hz": med("rate_hz"), "latency_us_median": med("latency_median_ms", 1e3),
+            "latency_us_p99": med("latency_p99_ms", 1e3),
+            "jitter_us_p99": med("period_jitter_us_p99"),
+            "loop_cpu_us_per_tick": med("loop_cpu_us_per_tick"),
+            "unanswered": med("unanswered"), "overruns": med("overruns"),
+            "cpu_percent": {k: float(np.median(v)) for k, v in cpu.items()}}
+
+
+def graph_bench(duration: float, repeats: int,
+                say: Callable[[str], None] = print) -> dict[str, dict[str, Any]]:
+    """Every :data:`GRAPH_CONFIGS` entry ``repeats`` times (round-robin), aggregated."""
+    runs: dict[str, list[dict[str, Any]]] = {c[0]: [] for c in GRAPH_CONFIGS}
+    with tempfile.TemporaryDirectory(prefix="cp_walking_bench_") as tmp:
+        for rep in range(repeats):
+            for key, mode, compose, observe_all, record in GRAPH_CONFIGS:
+                say(f"graph {rep + 1}/{repeats}: {key}, {duration} s")
+                bag = str(Path(tmp) / f"bag{rep}") if record else None
+                runs[key].append(graph_run(mode, duration, bag, compose, observe_all))
+    return {key: layout_figures(r) for key, r in runs.items()}
 
 
 def quality(plans: tuple[str, ...] = PLANS) -> list[dict[str, Any]]:
@@ -191,49 +232,27 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
     out["realtime_latency_us_median"] = out["realtime_latency_us_p99"] = None
     out["record_overhead_fraction"] = None
     if not skip_graph:
-        say(f"graph: lockstep, {dur} s")
-        lock = graph_run("lockstep", dur)
-        ls = lock["stats"]
-        out["graph_lockstep"] = lock
-        out["graph_lockstep_rtf"] = ls.get("real_time_factor")
-        if ls.get("latency_median_ms") is not None:
-            out["graph_lockstep_latency_us_median"] = 1e3 * ls["latency_median_ms"]
-            out["graph_lockstep_per_hop_us"] = 1e3 * ls["latency_median_ms"] / 4
-        say(f"graph: realtime, {dur} s")
-        rt = graph_run("realtime", dur)
-        rs = rt["stats"]
-        out["graph_realtime"] = rt
-        out["realtime_rate_hz"] = rs.get("rate_hz")
-        if rs.get("latency_median_ms") is not None:
-            out["realtime_latency_us_median"] = 1e3 * rs["latency_median_ms"]
-            out["realtime_latency_us_p99"] = 1e3 * rs["latency_p99_ms"]
-        out["realtime_jitter_us_p99"] = rs.get("period_jitter_us_p99")
-        out["realtime_unanswered_ticks"] = rs.get("unanswered")
-        out["realtime_overruns"] = rs.get("overruns")
-        # the same graph in other process layouts (cp-walking launch --compose), side by side
-        out["layouts"] = {"lockstep": [layout_figures(lock)], "realtime": [layout_figures(rt)]}
-        # ... and without the launcher's three other observed topics (--no-metrics): the
-        # graph's own speed, the observer's cost being the difference
-        for mode, compose, metrics in (("lockstep", "controllers", True),
-                                       ("lockstep", "all", True), ("lockstep", "none", False),
-                                       ("lockstep", "all", False), ("realtime", "all", True),
-                                       ("realtime", "all", False)):
-            say(f"graph: {mode}, --compose {compose}{'' if metrics else ' --no-metrics'}, "
-                f"{dur} s")
-            out["layouts"][mode].append(layout_figures(
-                graph_run(mode, dur, compose=compose, metrics=metrics)))
-        out["graph_lockstep_rtf_by_layout"] = {
-            r["compose"] + ("" if r["observed"] == "4 topics" else ", ground truth only"):
-            r["rtf"] for r in out["layouts"]["lockstep"]}
-        say(f"graph: lockstep with --record, {dur} s")
-        with tempfile.TemporaryDirectory(prefix="cp_walking_bench_") as tmp:
-            rec = graph_run("lockstep", dur, record=str(Path(tmp) / "bag"))
-        rtf_rec = rec["stats"].get("real_time_factor")
-        out["graph_lockstep_record"] = rec
-        if rec["code"] == 0 and rtf_rec and out["graph_lockstep_rtf"]:
-            out["record_overhead_fraction"] = 1.0 - rtf_rec / out["graph_lockstep_rtf"]
+        g = out["graph"] = graph_bench(dur, 2 if quick else 3, say)
+        ls, rt, rec = g["lockstep/none"], g["realtime/none"], g["lockstep/none/record"]
+        out["graph_lockstep_rtf"] = ls["rtf"]
+        out["graph_lockstep_rtf_by_layout"] = {k: v["rtf"] for k, v in g.items()
+                                               if k.startswith("lockstep")}
+        if ls["latency_us_median"] is not None:
+            out["graph_lockstep_latency_us_median"] = ls["latency_us_median"]
+            out["graph_lockstep_per_hop_us"] = ls["latency_us_median"] / 4
+        out["realtime_rate_hz"] = rt["rate_hz"]
+        out["realtime_latency_us_median"] = rt["latency_us_median"]
+        out["realtime_latency_us_p99"] = rt["latency_us_p99"]
+        out["realtime_jitter_us_p99"] = rt["jitter_us_p99"]
+        out["realtime_unanswered_ticks"] = rt["unanswered"]
+        out["realtime_overruns"] = rt["overruns"]
+        if all(c == 0 for c in rec["codes"]) and rec["rtf"] and ls["rtf"]:
+            out["record_overhead_fraction"] = 1.0 - rec["rtf"] / ls["rtf"]
+            out["record_overhead_per_repeat"] = [
+                1.0 - a / b for a, b in zip(rec["rtf_runs"], ls["rtf_runs"], strict=True)
+                if a and b]
         else:
-            out["record_overhead_reason"] = f"recording run failed: {rec['message']}"
+            out["record_overhead_reason"] = f"recording run failed: {rec['messages']}"
     else:
         out["graph_skipped_reason"] = "--no-graph"
     say("quality: run_walk per plan and controller")
@@ -270,21 +289,22 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
         p(f"{k:34s} {f(r.get(k), 3)}")
     if r.get("record_overhead_reason"):
         p(f"{'':34s} ({r['record_overhead_reason']})")
-    for name in ("graph_lockstep", "graph_realtime"):
-        if name in r:
-            cpu = ", ".join(f"{n} {v:.0f}%" for n, v in r[name]["cpu_percent"].items())
-            p(f"CPU per node ({name}): {cpu}")
-    if "layouts" in r:
+    if "graph" in r:
+        g = r["graph"]
+        for key in ("lockstep/none", "realtime/none"):
+            cpu = ", ".join(f"{n} {v:.0f}%" for n, v in g[key]["cpu_percent"].items())
+            p(f"CPU per process ({key}): {cpu}")
         p()
-        p("process layouts (cp-walking launch --compose), paper plan, extended:")
-        w = [9, 12, 13, 6, 8, 11, 11, 13, 10]
-        p(_row(["mode", "compose", "observed", "RTF", "rate Hz", "lat med us", "lat p99 us",
-                "loop cpu us/t", "unanswered"], w))
-        for mode, rows in r["layouts"].items():
-            for x in rows:
-                p(_row([mode, x["compose"], x["observed"], f(x["rtf"], 2), f(x["rate_hz"], 0),
-                        f(x["latency_us_median"], 0), f(x["latency_us_p99"], 0),
-                        f(x["loop_cpu_us_per_tick"], 0), f(x["unanswered"])], w))
+        p("graph configurations, paper plan, extended (medians over the repeats; RTF of each "
+          "repeat in brackets):")
+        w = [22, 6, 14, 8, 11, 11, 13, 10]
+        p(_row(["mode/compose/observer", "RTF", "RTF runs", "rate Hz", "lat med us",
+                "lat p99 us", "loop cpu us/t", "unanswered"], w))
+        for key, x in g.items():
+            runs = "[" + " ".join(f(v, 2) for v in x["rtf_runs"]) + "]"
+            p(_row([key, f(x["rtf"], 2), runs, f(x["rate_hz"], 0), f(x["latency_us_median"], 0),
+                    f(x["latency_us_p99"], 0), f(x["loop_cpu_us_per_tick"], 0),
+                    f(x["unanswered"], 0)], w))
     p()
     qk = ["plan", "controller", "fell", "steps", "mean|ex|", "mean|ey|", "max|ex|", "max|ey|",
           "ZMP in SP"]
