@@ -177,15 +177,17 @@ class CpCommand:
 def check_state(state: EstimatedState) -> None:
     """Raise :class:`NonFiniteInputError` naming the first non-finite field of ``state``.
 
-    Cheap when all are finite (one sum of squares), so every stage can afford it per tick.
+    Cheap when all are finite (one concatenation, one sum of squares), so every stage can
+    afford it per tick.
     """
     t, zdd, w = float(state.t), float(state.z_ddot), float(state.omega)
     acc = t * t + zdd * zdd + w * w  # overflows to inf (not an error) for huge values
-    for v in (state.com, state.com_vel, state.cp, state.zmp, state.force, state.moment_terms,
-              state.left_foot, state.right_foot):  # = _STATE_VECTORS, without getattr
-        if type(v) is not np.ndarray or v.dtype.char != "d":
-            v = np.asarray(v, dtype=float)
+    try:
+        v = np.concatenate((state.com, state.com_vel, state.cp, state.zmp, state.force,
+                            state.moment_terms, state.left_foot, state.right_foot), dtype=float)
         acc += float(v.dot(v))
+    except (ValueError, TypeError):  # a field of the wrong shape or type: per field below
+        acc = math.inf
     if not math.isfinite(acc):
         for name in ("t", "z_ddot", "omega"):
             require_finite_scalar(f"state.{name}", getattr(state, name))

@@ -13,6 +13,7 @@ returns them), in m. Degenerate polygons are allowed: one point (M = 1) or a seg
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -103,8 +104,10 @@ def support_polygon(
     ``left_pose``/``right_pose`` are sole poses ``(x, y, yaw)`` (m, m, rad); sole size
     ``length`` x ``width`` m.
     """
-    left = require_finite("left_pose", left_pose).tolist() if contact_state.left else None
-    right = require_finite("right_pose", right_pose).tolist() if contact_state.right else None
+    left = tuple(require_finite("left_pose", left_pose).tolist()) if contact_state.left \
+        else None
+    right = tuple(require_finite("right_pose", right_pose).tolist()) if contact_state.right \
+        else None
     if left is None and right is None:
         return np.empty((0, 2))
     verts = _support_vertices(left, right, 0.5 * require_positive("length", length),
@@ -112,17 +115,20 @@ def support_polygon(
     return np.array(verts, dtype=float).reshape(-1, 2)
 
 
-def _support_vertices(left: list[float] | None, right: list[float] | None, half_l: float,
-                      half_w: float) -> list[tuple[float, float]]:
+@lru_cache(maxsize=16)
+def _support_vertices(left: tuple[float, float, float] | None,
+                      right: tuple[float, float, float] | None, half_l: float,
+                      half_w: float) -> tuple[tuple[float, float], ...]:
     """CCW support polygon vertices of the soles in contact (pose (x, y, yaw) or None).
 
     Fast path of :func:`support_polygon` for finite poses; same vertices, as float pairs.
+    Memoised (the result is a tuple): in single support the stance pose repeats every tick.
     """
     if left is None:
-        return [] if right is None else _corners(*right, half_l, half_w)
-    if right is None:
-        return _corners(*left, half_l, half_w)  # a rectangle is already its own CCW hull
-    return _hull(_corners(*left, half_l, half_w) + _corners(*right, half_l, half_w))
+        return () if right is None else tuple(_corners(*right, half_l, half_w))
+    if right is None:  # a rectangle is already its own CCW hull
+        return tuple(_corners(*left, half_l, half_w))
+    return tuple(_hull(_corners(*left, half_l, half_w) + _corners(*right, half_l, half_w)))
 
 
 def _nearest_on_boundary(
