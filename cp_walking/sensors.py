@@ -53,6 +53,14 @@ class SensorFrame:
 
     def check(self) -> None:
         """Raise :class:`NonFiniteInputError` naming the first sensor field holding NaN/inf."""
+        try:  # 1 kHz fast path: one concatenation, one sum of squares (finite iff all are)
+            v = np.concatenate((self.q, self.dq, self.imu_quat, self.imu_gyro, self.imu_acc,
+                                self.left_force, self.left_torque, self.right_force,
+                                self.right_torque), dtype=float)
+            if math.isfinite(v.dot(v)) and math.isfinite(float(self.t)):
+                return
+        except (ValueError, TypeError):  # a malformed field: the per-field checks name it
+            pass
         for name in self.FIELDS:
             v = getattr(self, name)
             if type(v) is not np.ndarray or v.dtype.char != "d":
