@@ -378,12 +378,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             now = time.monotonic()
             cpu = {nm: 100.0 * (_cpu_ticks(p.pid) - cpu0[nm][0]) / hz / (now - cpu0[nm][1])
                    for nm, p in group.procs.items() if nm in cpu0 and now > cpu0[nm][1]}
-            if rec is not None:
-                from cp_walking.nodes.messages import COM_COMMAND, CP_COMMAND, GROUND_TRUTH, STATE
-
-                topic_of = {"state": STATE, "cp": CP_COMMAND, "com": COM_COMMAND,
-                            "gt": GROUND_TRUTH}
-                rec.settle(group, {topic_of[k]: c for k, c in obs.count.items()})
+            if rec is not None and not result.code and not rec.settle(group):
+                say("warning: the recorder still lacks messages after 5 s; stopping anyway")
             result.exits = group.shutdown()
             if rec is not None:
                 result.exits += rec_group.shutdown(timeout=10.0)

@@ -24,7 +24,12 @@ class ParameterError(ValueError):
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One declared parameter: ``kind`` is one of float, int, bool, str, float_list, str_list."""
+    """One declared parameter, for the in-process loop and the nodes alike.
+
+    ``kind`` is one of float, int, bool, str, float_list, str_list. ``default`` None means
+    required (the value must come from the params file). ``minimum``/``maximum`` (inclusive)
+    apply to float/int values and to each element of a float_list.
+    """
 
     name: str
     kind: str
@@ -32,6 +37,15 @@ class ParamSpec:
     minimum: float | None = None
     maximum: float | None = None
     choices: tuple[str, ...] = ()
+    default: Any = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise TypeError(f"parameter {self.name!r}: unknown kind {self.kind!r} (one of "
+                            f"{KINDS})")
+
+
+KINDS = ("float", "int", "bool", "str", "float_list", "str_list")
 
 
 def _check_type(node: str, spec: ParamSpec, value: Any) -> Any:
@@ -64,11 +78,14 @@ def _check_type(node: str, spec: ParamSpec, value: Any) -> Any:
         value = list(value)
     else:  # pragma: no cover - a programming error in a spec table
         raise ValueError(f"unknown parameter kind {spec.kind!r}")
-    if spec.kind in ("float", "int"):
-        if spec.minimum is not None and value < spec.minimum:
-            raise ParameterError(f"{where} must be >= {spec.minimum}, got {value!r}")
-        if spec.maximum is not None and value > spec.maximum:
-            raise ParameterError(f"{where} must be <= {spec.maximum}, got {value!r}")
+    if spec.kind in ("float", "int", "float_list"):
+        for v in value if spec.kind == "float_list" else (value,):
+            if not math.isfinite(v):
+                raise ParameterError(f"{where} must be finite, got {value!r}")
+            if spec.minimum is not None and v < spec.minimum:
+                raise ParameterError(f"{where} must be >= {spec.minimum}, got {value!r}")
+            if spec.maximum is not None and v > spec.maximum:
+                raise ParameterError(f"{where} must be <= {spec.maximum}, got {value!r}")
     return value
 
 
@@ -79,10 +96,10 @@ def validate_params(node: str, specs: tuple[ParamSpec, ...], values: dict[str, A
         raise ParameterError(f"{node}: unknown parameter(s) {unknown}")
     out: dict[str, Any] = {}
     for spec in specs:
-        if spec.name not in values:
+        if spec.name not in values and spec.default is None:
             raise ParameterError(f"{node}: parameter '{spec.name}' is missing "
                                  f"({spec.description})")
-        out[spec.name] = _check_type(node, spec, values[spec.name])
+        out[spec.name] = _check_type(node, spec, values.get(spec.name, spec.default))
     return out
 
 

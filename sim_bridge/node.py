@@ -42,14 +42,8 @@ from cp_walking.nodes.messages import (
     joint_order,
     label_tick,
 )
-from cp_walking.nodes.ros_common import (
-    GRAPH_QOS,
-    SENSOR_PUB_QOS,
-    ParameterError,
-    ParamSpec,
-    ns_to_time,
-    run_node,
-)
+from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_PUB_QOS, ns_to_time, run_node
+from cp_walking.params import ParameterError, ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.walking_loop import initial_configuration
@@ -57,31 +51,32 @@ from sim_bridge.physics import JOINT_NAMES, BipedSim
 from sim_bridge.sensor_frame import read_sensor_frame
 
 LOCKSTEP, REALTIME = "lockstep", "realtime"
+MATCH_WAIT_S = 2.0  # [s] most the bridge waits for discovered subscribers to match
 
 SIM_BRIDGE_PARAMS = (
-    ParamSpec("mode", str, "lockstep (step when the tick's command arrived) or realtime "
+    ParamSpec("mode", "str", "lockstep (step when the tick's command arrived) or realtime "
               "(wall-clock rate)", default=LOCKSTEP, choices=(LOCKSTEP, REALTIME)),
-    ParamSpec("rate", float, "physics rate [Hz]; must equal 1 / the MJCF timestep",
-              default=1000.0, min=1.0, max=10000.0),
-    ParamSpec("command_timeout", float, "lockstep: wall time to wait for a tick's command "
-              "before stepping with the held one [s]", default=0.5, min=1e-3, max=60.0),
-    ParamSpec("startup_timeout", float, "lockstep: wall time to wait for the first command "
-              "[s]", default=30.0, min=1e-3, max=600.0),
-    ParamSpec("fall_height", float, "pelvis height below which the robot has fallen [m] "
-              "(ground truth flag)", default=0.45, min=0.0, max=2.0),
-    ParamSpec("initial_com_height", float, "CoM height of the standing start [m] (= the "
-              "admittance controller's com_height, as in run_walk)", default=0.85, min=0.3,
-              max=2.0),
-    ParamSpec("min_observers", int, "wait for this many /sim/ground_truth subscribers "
-              "before tick 0 (the launcher sets 1)", default=0, min=0, max=100),
-    ParamSpec("joints", list[str], "joint order of the position command", default=list(
+    ParamSpec("rate", "float", "physics rate [Hz]; must equal 1 / the MJCF timestep",
+              default=1000.0, minimum=1.0, maximum=10000.0),
+    ParamSpec("command_timeout", "float", "lockstep: wall time to wait for a tick's command "
+              "before stepping with the held one [s]", default=0.5, minimum=1e-3, maximum=60.0),
+    ParamSpec("startup_timeout", "float", "lockstep: wall time to wait for the first command "
+              "[s]", default=30.0, minimum=1e-3, maximum=600.0),
+    ParamSpec("fall_height", "float", "pelvis height below which the robot has fallen [m] "
+              "(ground truth flag)", default=0.45, minimum=0.0, maximum=2.0),
+    ParamSpec("initial_com_height", "float", "CoM height of the standing start [m] (= the "
+              "admittance controller's com_height, as in run_walk)", default=0.85, minimum=0.3,
+              maximum=2.0),
+    ParamSpec("min_observers", "int", "wait for this many /sim/ground_truth subscribers "
+              "before tick 0 (the launcher sets 1)", default=0, minimum=0, maximum=100),
+    ParamSpec("joints", "str_list", "joint order of the position command", default=list(
         JOINT_NAMES)),
-    ParamSpec("clock_rate", float, "publication rate of /clock [Hz] of sim time (as Gazebo's "
+    ParamSpec("clock_rate", "float", "publication rate of /clock [Hz] of sim time (as Gazebo's "
               "publish_rate); control nodes read time from the message stamps; 1000.0 = every "
-              "tick", default=100.0, min=1.0, max=10000.0),
-    ParamSpec("max_ticks", int, "stop stepping after this many ticks and idle until shut "
-              "down (0 = run until shut down)", default=0, min=0, max=2**31 - 1),
-    ParamSpec("stats_file", str, "write run statistics (rate, timeouts, latency) as JSON "
+              "tick", default=100.0, minimum=1.0, maximum=10000.0),
+    ParamSpec("max_ticks", "int", "stop stepping after this many ticks and idle until shut "
+              "down (0 = run until shut down)", default=0, minimum=0, maximum=2**31 - 1),
+    ParamSpec("stats_file", "str", "write run statistics (rate, timeouts, latency) as JSON "
               "here at exit; empty = none", default=""),
 )
 
@@ -205,11 +200,29 @@ class SimBridgeNode(GraphNode):
             and self.sub_cmd.get_publisher_count() >= 1 \
             and self.p_gt.get_subscription_count() >= self.params["min_observers"]
 
+    def _unmatched(self) -> list[str]:
+        """Topics of our publishers with a subscriber the graph knows but our writer has not
+        matched yet. A reader matched after tick 0 is a late joiner, and Fast DDS can leave a
+        late-joining reliable reader without data until a heartbeat (eProsima/Fast-DDS#3822):
+        a recorder then misses samples."""
+        pubs = (self.p_clock, self.p_js, self.p_imu, *self.p_ft.values(), self.p_gt)
+        return [p.topic_name for p in pubs
+                if p.get_subscription_count() < self.count_subscribers(p.topic_name)]
+
     def run(self) -> None:
         lean = self.lean
         while not self.stop_requested and self.context.ok() and (
                 self.held is None or not self._connected()):
             lean.spin_once(50_000_000)
+        # every subscriber discovered so far matched (at most MATCH_WAIT_S: an incompatible
+        # subscriber never matches and must not block the start)
+        end = time.monotonic() + MATCH_WAIT_S
+        while not self.stop_requested and self.context.ok() and self._unmatched() \
+                and time.monotonic() < end:
+            lean.spin_once(10_000_000)
+        if self._unmatched():
+            self.get_logger().warning(f"starting with unmatched subscribers on "
+                                      f"{self._unmatched()} (incompatible QoS?)")
         if self.stop_requested or not self.context.ok():
             return
         self.get_logger().info(f"graph connected; starting in {self.params['mode']} mode")

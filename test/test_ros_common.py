@@ -25,11 +25,12 @@ _DOMAINS = itertools.count()
 
 PARAM_NODE = """
 import sys
-from cp_walking.nodes.ros_common import LoopNode, ParamSpec, declare_parameters, run_node
-SPECS = [ParamSpec("rate", float, "loop rate [Hz]", min=1.0, max=2000.0),
-         ParamSpec("steps", int, "number of steps", default=4, min=0, max=100),
-         ParamSpec("gains", list[float], "gains [1/s]", default=[1.0, 2.0], min=0.0),
-         ParamSpec("side", str, "first swing side", default="left")]
+from cp_walking.nodes.ros_common import LoopNode, declare_parameters, run_node
+from cp_walking.params import ParamSpec
+SPECS = [ParamSpec("rate", "float", "loop rate [Hz]", minimum=1.0, maximum=2000.0),
+         ParamSpec("steps", "int", "number of steps", default=4, minimum=0, maximum=100),
+         ParamSpec("gains", "float_list", "gains [1/s]", default=[1.0, 2.0], minimum=0.0),
+         ParamSpec("side", "str", "first swing side", default="left")]
 def make():
     node = LoopNode("param_probe")
     print("VALUES", declare_parameters(node, SPECS), flush=True)
@@ -186,3 +187,18 @@ def test_stamps_are_exact_integer_nanoseconds():
     assert seconds_to_ns(0.001 * 7) == 7_000_000
     with pytest.raises(ValueError, match="not a multiple"):
         time_to_tick(Time(sec=0, nanosec=1_500_000))
+
+
+def test_param_spec_rejects_an_unknown_kind_and_core_defaults_apply():
+    from cp_walking.params import ParamSpec, validate_params
+
+    with pytest.raises(TypeError, match="unknown kind 'double'"):
+        ParamSpec("x", "double", "a typo")
+    specs = (ParamSpec("gain", "float", "required"),
+             ParamSpec("n", "int", "optional", minimum=1, default=3),
+             ParamSpec("w", "float_list", "weights", minimum=0.0, default=[1.0]))
+    assert validate_params("probe", specs, {"gain": 0.5}) == {"gain": 0.5, "n": 3, "w": [1.0]}
+    with pytest.raises(ValueError, match="'w' must be >= 0.0"):
+        validate_params("probe", specs, {"gain": 0.5, "w": [1.0, -2.0]})
+    with pytest.raises(ValueError, match="'gain' is missing"):
+        validate_params("probe", specs, {})

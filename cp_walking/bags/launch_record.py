@@ -2,8 +2,10 @@
 
 The recorder starts first, in its own process group, and the graph nodes only once the
 launcher sees the recorder's subscriptions on every graph topic; the sim bridge then waits for
-two ground-truth observers (launcher + recorder) before tick 0. The graph is stopped before the
-recorder, which drains DDS and closes the bag. Each graph node runs under
+two ground-truth observers (launcher + recorder) and for every subscriber it discovered to be
+matched before tick 0. After the last tick, the launcher waits until the recorder received
+everything published so far (live counts), then stops the graph, then the recorder, which
+drains DDS and closes the bag. Each graph node runs under
 :mod:`cp_walking.bags.pubcount`, so the published count per topic is known exactly and
 compared with the recorded one (``lost`` must be 0).
 """
@@ -11,9 +13,6 @@ compared with the recorded one (``lost`` must be 0).
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -85,35 +84,39 @@ class LaunchRecording:
             time.sleep(0.05)
         raise RuntimeError(f"recorder did not subscribe to the graph topics within {timeout} s")
 
-    def settle(self, graph: ProcessGroup, observed: dict[str, int],
-               timeout: float = 5.0) -> None:
-        """Before the graph stops: stop the sim bridge alone (the graph goes quiet: nothing
-        is in flight when the others are stopped), then wait until the recorder received at
-        least ``observed`` messages per topic (what the launcher's observer got) and its
-        counts stood still for 0.5 s, so reliable retransmissions reach it while the other
-        publishers still live."""
-        bridge = graph.procs.get("sim_bridge")
-        if bridge is not None and bridge.poll() is None:
+    def published_so_far(self, procs: list[str]) -> dict[str, int]:
+        """Per topic, what the graph processes ``procs`` published up to now (their live
+        :mod:`cp_walking.bags.pubcount` files)."""
+        total: dict[str, int] = {}
+        for proc in procs:
             try:
-                os.killpg(bridge.pid, signal.SIGINT)
-                bridge.wait(timeout=timeout)
-            except (ProcessLookupError, subprocess.TimeoutExpired):
-                pass
+                counts = json.loads(self.counts_file(proc).read_text())
+            except (OSError, ValueError):
+                continue
+            for topic, n in counts.items():
+                total[topic] = total.get(topic, 0) + n
+        return total
+
+    def settle(self, graph: ProcessGroup, timeout: float = 5.0) -> bool:
+        """Before the graph stops, while every publisher still lives (a destroyed writer takes
+        the samples a reader still lacks along): wait until the recorder received everything
+        published so far on every graph topic (the bridge is idle after its last tick, so the
+        counts stand still). ``timeout`` covers one Fast DDS heartbeat period (3 s), after
+        which a reader that missed samples gets them resent. False on timeout (the loss is
+        then reported by :meth:`finish`)."""
         progress = self.tmp / "recorder_progress.json"
         end = time.monotonic() + timeout
-        last: dict = {}
-        still_since = time.monotonic()
         while time.monotonic() < end:
             try:
-                now_counts = json.loads(progress.read_text())
+                received = json.loads(progress.read_text())
             except (OSError, ValueError):
-                now_counts = {}
-            if now_counts != last:
-                last, still_since = now_counts, time.monotonic()
-            elif all(now_counts.get(t, 0) >= n for t, n in observed.items()) \
-                    and time.monotonic() - still_since >= 0.5:
-                return
+                received = {}
+            published = self.published_so_far(list(graph.procs))
+            if published and all(received.get(t, 0) >= n for t, n in published.items()
+                                 if t in GRAPH_TOPICS):
+                return True
             time.sleep(0.05)
+        return False
 
     def finish(self, nodes: list[str]) -> dict:
         """After both groups shut down: recorded vs published per topic (+ totals, error)."""

@@ -36,37 +36,31 @@ from cp_walking.bags.topics import (
     schema_of,
 )
 from cp_walking.bags.writer import BagExistsError, BagWriter, ThreadedBagWriter
-from cp_walking.nodes.ros_common import (
-    LeanLoop,
-    LoopNode,
-    ParameterError,
-    ParamSpec,
-    declare_parameters,
-    run_node,
-)
+from cp_walking.nodes.ros_common import LeanLoop, LoopNode, declare_parameters, run_node
+from cp_walking.params import ParameterError, ParamSpec
 
 RECORDER_PARAMS = (
-    ParamSpec("output", str, "bag folder to create (rosbag2 layout, MCAP storage)"),
-    ParamSpec("topics", list[str], "topics to record; empty = all discovered topics",
+    ParamSpec("output", "str", "bag folder to create (rosbag2 layout, MCAP storage)"),
+    ParamSpec("topics", "str_list", "topics to record; empty = all discovered topics",
               default=[""]),
-    ParamSpec("overwrite", bool, "replace an existing bag folder", default=False),
-    ParamSpec("chunk_size", int, "MCAP chunk size [bytes]", default=1 << 20, min=1024,
-              max=1 << 28),
-    ParamSpec("flush_period", float, "close the open chunk at least this often [s]: the most "
-              "a SIGKILL can lose", default=0.5, min=0.01, max=60.0),
-    ParamSpec("compression", str, "chunk compression", default="none",
+    ParamSpec("overwrite", "bool", "replace an existing bag folder", default=False),
+    ParamSpec("chunk_size", "int", "MCAP chunk size [bytes]", default=1 << 20, minimum=1024,
+              maximum=1 << 28),
+    ParamSpec("flush_period", "float", "close the open chunk at least this often [s]: the most "
+              "a SIGKILL can lose", default=0.5, minimum=0.01, maximum=60.0),
+    ParamSpec("compression", "str", "chunk compression", default="none",
               choices=("none", "zstd", "lz4")),
-    ParamSpec("qos_depth", int, "KEEP_LAST depth of every subscription", default=1000, min=1,
-              max=100000),
-    ParamSpec("discovery_period", float, "topic discovery period [s]", default=0.5, min=0.05,
-              max=60.0),
-    ParamSpec("drain_timeout", float, "after a stop request, keep taking messages until none "
-              "came for 0.2 s or this many s passed [s]", default=2.0, min=0.0, max=60.0),
-    ParamSpec("run_info", str, "JSON object stored as MCAP metadata 'cp_walking' (plan, "
+    ParamSpec("qos_depth", "int", "KEEP_LAST depth of every subscription", default=1000, minimum=1,
+              maximum=100000),
+    ParamSpec("discovery_period", "float", "topic discovery period [s]", default=0.5, minimum=0.05,
+              maximum=60.0),
+    ParamSpec("drain_timeout", "float", "after a stop request, keep taking messages until none "
+              "came for 0.2 s or this many s passed [s]", default=2.0, minimum=0.0, maximum=60.0),
+    ParamSpec("run_info", "str", "JSON object stored as MCAP metadata 'cp_walking' (plan, "
               "controller, parameters of the run); 'file:PATH' reads it from PATH", default=""),
-    ParamSpec("stats_file", str, "write the per-topic recorded counts as JSON here at exit",
+    ParamSpec("stats_file", "str", "write the per-topic recorded counts as JSON here at exit",
               default=""),
-    ParamSpec("progress_file", str, "rewrite the per-topic received counts as JSON here "
+    ParamSpec("progress_file", "str", "rewrite the per-topic received counts as JSON here "
               "every 0.2 s (the launcher waits on it before stopping the graph)", default=""),
 )
 

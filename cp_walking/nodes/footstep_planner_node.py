@@ -15,21 +15,14 @@ from std_msgs.msg import String
 
 from cp_walking.footsteps import PlanError, load_plan
 from cp_walking.nodes.messages import FOOTSTEP_PLAN, plan_to_msg
-from cp_walking.nodes.ros_common import (
-    LATCHED_PUB_QOS,
-    LoopNode,
-    ParameterError,
-    ParamSpec,
-    declare_parameters,
-    run_node,
-)
-from cp_walking.params import CONFIG_DIR
+from cp_walking.nodes.ros_common import LATCHED_PUB_QOS, LoopNode, declare_parameters, run_node
+from cp_walking.params import CONFIG_DIR, ParameterError, ParamSpec
 
 FOOTSTEP_PLANNER_PARAMS = (
-    ParamSpec("plan_file", str, "footstep plan YAML; empty = the package's "
+    ParamSpec("plan_file", "str", "footstep plan YAML; empty = the package's "
               "config/paper_plan.yaml", default=""),
-    ParamSpec("publish_period", float, "re-publication period of the latched plan [s]",
-              default=1.0, min=0.01, max=3600.0),
+    ParamSpec("publish_period", "float", "re-publication period of the latched plan [s]",
+              default=1.0, minimum=0.01, maximum=3600.0),
 )
 
 

@@ -39,6 +39,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cp_walking.nodes.cdr import CdrError, LabelledArrayEncoder, decode_f64_array
+from cp_walking.params import ParameterError, ParamSpec
 
 # --------------------------------------------------------------------------------------------
 # QoS. Everything in the loop is RELIABLE: a reliable publisher also matches best-effort
@@ -75,70 +76,28 @@ LATCHED_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 # Parameters
 
 
-class ParameterError(ValueError):
-    """A node parameter is missing, of the wrong type or out of range (message names both)."""
-
-
-_TYPES: dict[object, tuple[Parameter.Type, str]] = {
-    float: (Parameter.Type.DOUBLE, "a double (e.g. 1000.0, not 1000)"),
-    int: (Parameter.Type.INTEGER, "an integer"),
-    bool: (Parameter.Type.BOOL, "a bool"),
-    str: (Parameter.Type.STRING, "a string"),
-    list[float]: (Parameter.Type.DOUBLE_ARRAY, "a list of doubles (e.g. [1.0, 2.0])"),
-    list[str]: (Parameter.Type.STRING_ARRAY, "a list of strings"),
+#: rclpy parameter type and the wording of a type error, per ParamSpec kind
+_TYPES: dict[str, tuple[Parameter.Type, str]] = {
+    "float": (Parameter.Type.DOUBLE, "a double (e.g. 1000.0, not 1000)"),
+    "int": (Parameter.Type.INTEGER, "an integer"),
+    "bool": (Parameter.Type.BOOL, "a bool"),
+    "str": (Parameter.Type.STRING, "a string"),
+    "float_list": (Parameter.Type.DOUBLE_ARRAY, "a list of doubles (e.g. [1.0, 2.0])"),
+    "str_list": (Parameter.Type.STRING_ARRAY, "a list of strings"),
 }
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """One declared parameter: ``type`` is float, int, bool, str, list[float] or list[str].
-
-    ``default`` None means required. ``min``/``max`` (inclusive) apply to float/int values and
-    to each element of a list[float].
-    """
-
-    name: str
-    type: object
-    description: str
-    default: Any = None
-    min: float | None = None
-    max: float | None = None
-    choices: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        if self.type not in _TYPES:
-            raise TypeError(f"parameter {self.name!r}: unsupported type {self.type!r}")
-
-
-_CORE_KINDS: dict[str, object] = {"float": float, "int": int, "bool": bool, "str": str,
-                                  "float_list": list[float], "str_list": list[str]}
-
-
-def as_ros_spec(spec: Any) -> ParamSpec:
-    """A :class:`ParamSpec` from itself or from a core ``cp_walking.params.ParamSpec``.
-
-    The core tables (``STATE_ESTIMATOR_PARAMS``, ...) are the single source of truth: a core
-    spec has no default (the value must come from the params file), its ``kind`` maps to the
-    Python type, ``minimum``/``maximum``/``choices`` carry over.
-    """
-    if isinstance(spec, ParamSpec):
-        return spec
-    return ParamSpec(spec.name, _CORE_KINDS[spec.kind], spec.description, None,
-                     spec.minimum, spec.maximum, tuple(spec.choices))
-
-
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.type][0].value,
+    d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind][0].value,
                             description=spec.description)
-    lo = -math.inf if spec.min is None else spec.min
-    hi = math.inf if spec.max is None else spec.max
-    if spec.type is float and (spec.min is not None or spec.max is not None):
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
-                                                     step=0.0)]
-    if spec.type is int and (spec.min is not None or spec.max is not None):
-        d.integer_range = [IntegerRange(
-            from_value=int(spec.min) if spec.min is not None else -(2**63),
-            to_value=int(spec.max) if spec.max is not None else 2**63 - 1, step=0)]
+    lo, hi = spec.minimum, spec.maximum
+    if spec.kind == "float" and (lo is not None or hi is not None):
+        d.floating_point_range = [FloatingPointRange(
+            from_value=-math.inf if lo is None else float(lo),
+            to_value=math.inf if hi is None else float(hi), step=0.0)]
+    if spec.kind == "int" and (lo is not None or hi is not None):
+        d.integer_range = [IntegerRange(from_value=-(2**63) if lo is None else int(lo),
+                                        to_value=2**63 - 1 if hi is None else int(hi), step=0)]
     return d
 
 
@@ -146,31 +105,31 @@ def _check_range(node_name: str, spec: ParamSpec, value: Any) -> None:
     if spec.choices and value not in spec.choices:
         raise ParameterError(f"node '{node_name}': parameter '{spec.name}' must be one of "
                              f"{list(spec.choices)}, got {value!r}")
-    if spec.type not in (float, int, list[float]):
+    if spec.kind not in ("float", "int", "float_list"):
         return
-    values = list(value) if spec.type == list[float] else [value]
-    for v in values:
+    lo, hi = spec.minimum, spec.maximum
+    for v in list(value) if spec.kind == "float_list" else [value]:
         if not math.isfinite(float(v)):
             raise ParameterError(f"node '{node_name}': parameter '{spec.name}' is not finite: "
                                  f"{value!r}")
-        if (spec.min is not None and v < spec.min) or (spec.max is not None and v > spec.max):
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
             raise ParameterError(
                 f"node '{node_name}': parameter '{spec.name}' = {value!r} is out of range "
-                f"[{spec.min}, {spec.max}]")
+                f"[{lo}, {hi}]")
 
 
 def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
-    """Declare ``specs`` on ``node`` and return ``{name: value}`` (lists as Python lists).
+    """Declare ``specs`` (:class:`cp_walking.params.ParamSpec`, the single spec type of the
+    core tables and the nodes) on ``node``; return ``{name: value}`` (lists as Python lists).
 
-    ``specs`` may mix :class:`ParamSpec` and core ``cp_walking.params.ParamSpec`` entries (see
-    :func:`as_ros_spec`). Raises :class:`ParameterError` naming the node and parameter on a
-    missing value, a wrong type (a YAML ``1000`` for a double included), an out-of-range value
-    or a value not among the spec's choices.
+    Raises :class:`ParameterError` naming the node and parameter on a missing value, a wrong
+    type (a YAML ``1000`` for a double included), an out-of-range value or a value not among
+    the spec's choices.
     """
     name = node.get_name()
     out: dict[str, Any] = {}
-    for spec in map(as_ros_spec, specs):
-        ptype, what = _TYPES[spec.type]
+    for spec in specs:
+        ptype, what = _TYPES[spec.kind]
         default = ptype if spec.default is None else spec.default
         try:
             param = node.declare_parameter(spec.name, default, _descriptor(spec))
@@ -179,7 +138,7 @@ def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
                                  f"{exc}") from None
         except InvalidParameterValueException as exc:
             raise ParameterError(f"node '{name}': parameter '{spec.name}' is out of range "
-                                 f"[{spec.min}, {spec.max}]: {exc}") from None
+                                 f"[{spec.minimum}, {spec.maximum}]: {exc}") from None
         except ParameterException as exc:
             raise ParameterError(f"node '{name}': parameter '{spec.name}': {exc}") from None
         value = param.value
@@ -189,7 +148,7 @@ def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
         if param.type_ != ptype:
             raise ParameterError(f"node '{name}': parameter '{spec.name}' must be {what}, got "
                                  f"{value!r}")
-        if spec.type in (list[float], list[str]):
+        if spec.kind in ("float_list", "str_list"):
             value = list(value)
         _check_range(name, spec, value)
         out[spec.name] = value

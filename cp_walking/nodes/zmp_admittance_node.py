@@ -26,14 +26,15 @@ from cp_walking.nodes.messages import (
     joint_order,
     tick_of_seconds,
 )
-from cp_walking.nodes.ros_common import GRAPH_QOS, LabelError, ParameterError, ParamSpec, run_node
+from cp_walking.nodes.ros_common import GRAPH_QOS, LabelError, run_node
 from cp_walking.nodes.stages import make_whole_body
+from cp_walking.params import ParameterError, ParamSpec
 from cp_walking.robot_model import JOINT_NAMES, RobotModel
 from cp_walking.state import CpCommand, EstimatedState
 from cp_walking.validation import NonFiniteInputError
 from cp_walking.whole_body_controller import WHOLE_BODY_PARAMS
 
-JOINTS_PARAM = ParamSpec("joints", list[str], "joint order of the position command (as the "
+JOINTS_PARAM = ParamSpec("joints", "str_list", "joint order of the position command (as the "
                          "ros2_control forward_command_controller 'joints')",
                          default=list(JOINT_NAMES))
 
