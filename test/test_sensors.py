@@ -22,7 +22,8 @@ def _frame(**over: object) -> SensorFrame:
 
 def test_finite_frame_passes() -> None:
     _frame().check()
-    _frame(q=np.full(12, 1e200)).check()  # the sum of squares overflows: exact check passes
+    with np.errstate(over="ignore"):  # the sum of squares overflows: the exact check passes
+        _frame(q=np.full(12, 1e200)).check()
 
 
 @pytest.mark.parametrize("field", SensorFrame.FIELDS)
