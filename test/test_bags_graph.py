@@ -161,7 +161,8 @@ def test_recorder_closes_on_sigint_sigterm_and_survives_sigkill(recorded: tuple[
         _recorder(group, "c", c, discovery_period="0.1")
         time.sleep(1.0)
         replay = subprocess.Popen([sys.executable, "-m", "cp_walking.cli", "replay", str(bag),
-                                   "--rate", "3", "--wait-subscribers", "30"], env=env)
+                                   "--rate", "3", "--wait-subscribers", "30",
+                                   "--min-subscribers", "3"], env=env)
         b_file = b / "b_0.mcap"
         t_end = time.monotonic() + 60
         while (not b_file.exists() or b_file.stat().st_size < 200_000) \

@@ -21,7 +21,7 @@ ACK_WAIT_S = 4.0  # [s] how long replay waits at the end for subscribers to ackn
 
 def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
            loop: bool = False, wait_subscribers: float = 0.0, domain_id: int | None = None,
-           max_loops: int | None = None) -> int:
+           max_loops: int | None = None, min_subscribers: int = 1) -> int:
     """Publish the bag; returns the number of messages published. See the module doc."""
     import rclpy
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -56,9 +56,11 @@ def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
     synth_clock = CLOCK not in info.topics
     published = loops = 0
     try:
+        # a subscriber matched after the first message is a late joiner, which Fast DDS may
+        # leave without data until a heartbeat (eProsima/Fast-DDS#3822): wait for them all
         end = time.monotonic() + wait_subscribers
         while time.monotonic() < end and not all(
-                p.get_subscription_count() > 0 for p in pubs.values()):
+                p.get_subscription_count() >= min_subscribers for p in pubs.values()):
             time.sleep(0.02)
         while True:
             t0_log, t0_wall = messages[0].log_time_ns, time.monotonic_ns()
@@ -95,7 +97,8 @@ def cmd_replay(args: object) -> int:
 
             return cmd_rerun(info, args)
         n = replay(info, args.rate, args.topics, args.loop,  # type: ignore[attr-defined]
-                   args.wait_subscribers)  # type: ignore[attr-defined]
+                   args.wait_subscribers,  # type: ignore[attr-defined]
+                   min_subscribers=args.min_subscribers)  # type: ignore[attr-defined]
     except (BagError, ValueError, OSError) as exc:
         print(f"cp-walking replay: {exc}", file=sys.stderr)
         return 2
@@ -115,7 +118,9 @@ def add_parser(sub: object) -> None:
     p.add_argument("--topics", nargs="+", help="topics to publish (default: all)")
     p.add_argument("--loop", action="store_true", help="replay until Ctrl-C")
     p.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
-                   help="wait up to S s for a subscriber on every topic before starting")
+                   help="wait up to S s for subscribers on every topic before starting")
+    p.add_argument("--min-subscribers", type=int, default=1, metavar="N",
+                   help="with --wait-subscribers: wait for N matched subscribers per topic")
     p.add_argument("--rerun", metavar="NODE[,NODE...]", help="re-run these nodes "
                    "(state_estimator, cp_controller, zmp_admittance_controller) on the "
                    "recorded inputs and compare their outputs with the recorded ones")
