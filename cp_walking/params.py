@@ -48,13 +48,30 @@ class ParamSpec:
 KINDS = ("float", "int", "bool", "str", "float_list", "str_list")
 
 
+def check_bounds(where: str, spec: ParamSpec, value: Any) -> None:
+    """Raise :class:`ParameterError` (message prefixed ``where``) if a value of the right type
+    is not among ``spec.choices``, or (float, int, each float_list element) is not finite or
+    outside ``[minimum, maximum]``. Shared by :func:`validate_params` and the nodes'
+    ``declare_parameters``."""
+    if spec.choices and value not in spec.choices:
+        raise ParameterError(f"{where} must be one of {list(spec.choices)}, got {value!r}")
+    if spec.kind not in ("float", "int", "float_list"):
+        return
+    lo, hi = spec.minimum, spec.maximum
+    for v in value if spec.kind == "float_list" else (value,):
+        if not math.isfinite(v):
+            raise ParameterError(f"{where} must be finite, got {value!r}")
+        if lo is not None and v < lo:
+            raise ParameterError(f"{where} = {value!r} is out of range: must be >= {lo}")
+        if hi is not None and v > hi:
+            raise ParameterError(f"{where} = {value!r} is out of range: must be <= {hi}")
+
+
 def _check_type(node: str, spec: ParamSpec, value: Any) -> Any:
     where = f"{node}: parameter '{spec.name}'"
     if spec.kind == "float":
         if isinstance(value, bool) or not isinstance(value, float):
             raise ParameterError(f"{where} must be a double (write 1.0, not 1), got {value!r}")
-        if not math.isfinite(value):
-            raise ParameterError(f"{where} must be finite, got {value!r}")
     elif spec.kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise ParameterError(f"{where} must be an integer, got {value!r}")
@@ -64,8 +81,6 @@ def _check_type(node: str, spec: ParamSpec, value: Any) -> Any:
     elif spec.kind == "str":
         if not isinstance(value, str):
             raise ParameterError(f"{where} must be a string, got {value!r}")
-        if spec.choices and value not in spec.choices:
-            raise ParameterError(f"{where} must be one of {list(spec.choices)}, got {value!r}")
     elif spec.kind == "str_list":
         if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
             raise ParameterError(f"{where} must be a list of strings, got {value!r}")
@@ -78,14 +93,7 @@ def _check_type(node: str, spec: ParamSpec, value: Any) -> Any:
         value = list(value)
     else:  # pragma: no cover - a programming error in a spec table
         raise ValueError(f"unknown parameter kind {spec.kind!r}")
-    if spec.kind in ("float", "int", "float_list"):
-        for v in value if spec.kind == "float_list" else (value,):
-            if not math.isfinite(v):
-                raise ParameterError(f"{where} must be finite, got {value!r}")
-            if spec.minimum is not None and v < spec.minimum:
-                raise ParameterError(f"{where} must be >= {spec.minimum}, got {value!r}")
-            if spec.maximum is not None and v > spec.maximum:
-                raise ParameterError(f"{where} must be <= {spec.maximum}, got {value!r}")
+    check_bounds(where, spec, value)
     return value
 
 

@@ -39,7 +39,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cp_walking.nodes.cdr import CdrError, LabelledArrayEncoder, decode_f64_array
-from cp_walking.params import ParameterError, ParamSpec
+from cp_walking.params import ParameterError, ParamSpec, check_bounds
 
 # --------------------------------------------------------------------------------------------
 # QoS. Everything in the loop is RELIABLE: a reliable publisher also matches best-effort
@@ -101,23 +101,6 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return d
 
 
-def _check_range(node_name: str, spec: ParamSpec, value: Any) -> None:
-    if spec.choices and value not in spec.choices:
-        raise ParameterError(f"node '{node_name}': parameter '{spec.name}' must be one of "
-                             f"{list(spec.choices)}, got {value!r}")
-    if spec.kind not in ("float", "int", "float_list"):
-        return
-    lo, hi = spec.minimum, spec.maximum
-    for v in list(value) if spec.kind == "float_list" else [value]:
-        if not math.isfinite(float(v)):
-            raise ParameterError(f"node '{node_name}': parameter '{spec.name}' is not finite: "
-                                 f"{value!r}")
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise ParameterError(
-                f"node '{node_name}': parameter '{spec.name}' = {value!r} is out of range "
-                f"[{lo}, {hi}]")
-
-
 def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
     """Declare ``specs`` (:class:`cp_walking.params.ParamSpec`, the single spec type of the
     core tables and the nodes) on ``node``; return ``{name: value}`` (lists as Python lists).
@@ -150,7 +133,7 @@ def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
                                  f"{value!r}")
         if spec.kind in ("float_list", "str_list"):
             value = list(value)
-        _check_range(name, spec, value)
+        check_bounds(f"node '{name}': parameter '{spec.name}'", spec, value)
         out[spec.name] = value
     return out
 
