@@ -135,20 +135,26 @@ def graph_run(mode: str, duration: float, record: str | None = None,
             "fell": m.get("fell")}
 
 
-#: graph configurations of the bench: (key, mode, compose, launcher observes all 4 topics,
+#: graph configurations of the bench: (mode, compose, launcher observes all 4 topics,
 #: record). Each runs ``repeats`` times, interleaved, so slow phases of this shared machine
 #: hit every configuration alike; the figures are medians over the repeats.
-GRAPH_CONFIGS: tuple[tuple[str, str, str, bool, bool], ...] = (
-    ("lockstep/none", "lockstep", "none", True, False),
-    ("lockstep/none/record", "lockstep", "none", True, True),
-    ("lockstep/controllers", "lockstep", "controllers", True, False),
-    ("lockstep/all", "lockstep", "all", True, False),
-    ("lockstep/none/gt-only", "lockstep", "none", False, False),
-    ("lockstep/all/gt-only", "lockstep", "all", False, False),
-    ("realtime/none", "realtime", "none", True, False),
-    ("realtime/all", "realtime", "all", True, False),
-    ("realtime/all/gt-only", "realtime", "all", False, False),
+GRAPH_CONFIGS: tuple[tuple[str, str, bool, bool], ...] = (
+    ("lockstep", "none", True, False),
+    ("lockstep", "none", True, True),
+    ("lockstep", "controllers", True, False),
+    ("lockstep", "all", True, False),
+    ("lockstep", "none", False, False),
+    ("lockstep", "all", False, False),
+    ("realtime", "none", True, False),
+    ("realtime", "all", True, False),
+    ("realtime", "all", False, False),
 )
+
+
+def config_key(mode: str, compose: str, observe_all: bool, record: bool) -> str:
+    """``mode/compose[/record][/gt-only]``, e.g. ``lockstep/all/gt-only``."""
+    return "/".join((mode, compose, *(("record",) if record else ()),
+                     *(() if observe_all else ("gt-only",))))
 
 
 def layout_figures(runs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -178,10 +184,11 @@ def layout_figures(runs: list[dict[str, Any]]) -> dict[str, Any]:
 def graph_bench(duration: float, repeats: int,
                 say: Callable[[str], None] = print) -> dict[str, dict[str, Any]]:
     """Every :data:`GRAPH_CONFIGS` entry ``repeats`` times (round-robin), aggregated."""
-    runs: dict[str, list[dict[str, Any]]] = {c[0]: [] for c in GRAPH_CONFIGS}
+    runs: dict[str, list[dict[str, Any]]] = {config_key(*c): [] for c in GRAPH_CONFIGS}
     with tempfile.TemporaryDirectory(prefix="cp_walking_bench_") as tmp:
         for rep in range(repeats):
-            for key, mode, compose, observe_all, record in GRAPH_CONFIGS:
+            for mode, compose, observe_all, record in GRAPH_CONFIGS:
+                key = config_key(mode, compose, observe_all, record)
                 say(f"graph {rep + 1}/{repeats}: {key}, {duration} s")
                 bag = str(Path(tmp) / f"bag{rep}") if record else None
                 runs[key].append(graph_run(mode, duration, bag, compose, observe_all))

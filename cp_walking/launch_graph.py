@@ -15,6 +15,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -78,14 +79,16 @@ def executable(name: str) -> list[str]:
 
 
 def process_command(proc: str, nodes: tuple[str, ...], params_file: Path,
-                    overrides: dict[str, dict[str, str]], wrap: object = None) -> list[str]:
+                    overrides: dict[str, dict[str, str]],
+                    wrap: Callable[[str, str], list[str]] | None = None) -> list[str]:
     """Command line of one process of a layout. A container gets its nodes as arguments and
     each node's overrides as ``-p NODE:NAME:=VALUE``; ``wrap(proc, module)`` (the recording's
     publication counter) replaces the executable."""
-    if len(nodes) == 1:
-        exe = executable(proc) if wrap is None else wrap(proc, MODULES[proc])  # type: ignore[operator]
+    single = len(nodes) == 1
+    name, module = (proc, MODULES[proc]) if single else ("container", CONTAINER_MODULE)
+    exe = executable(name) if wrap is None else wrap(proc, module)
+    if single:
         return node_command(exe, params_file, overrides[proc])
-    exe = executable("container") if wrap is None else wrap(proc, CONTAINER_MODULE)  # type: ignore[operator]
     per_node = {f"{n}:{k}": v for n in nodes for k, v in overrides[n].items()}
     return node_command([*exe, *nodes], params_file, per_node)
 

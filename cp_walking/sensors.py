@@ -61,14 +61,8 @@ class SensorFrame:
                 return
         except (ValueError, TypeError):  # a malformed field: the per-field checks name it
             pass
-        for name in self.FIELDS:
-            v = getattr(self, name)
-            if type(v) is not np.ndarray or v.dtype.char != "d":
-                v = np.asarray(v, dtype=float)
-            # a finite sum of squares proves all entries finite (cheap at 1 kHz); otherwise
-            # (NaN/inf, or an overflow of huge finite values) check element-wise
-            if v.ndim == 1 and math.isfinite(v.dot(v)):
-                continue
+        for name in self.FIELDS:  # slow path: NaN/inf, an overflow or a malformed field
+            v = np.asarray(getattr(self, name), dtype=float)
             if not np.isfinite(v).all():
                 raise NonFiniteInputError(f"sensor field '{name}' is not finite: {v.tolist()}")
         if not math.isfinite(float(self.t)):

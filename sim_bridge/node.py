@@ -217,14 +217,17 @@ class SimBridgeNode(GraphNode):
         # every subscriber discovered so far matched (at most MATCH_WAIT_S: an incompatible
         # subscriber never matches and must not block the start)
         end = time.monotonic() + MATCH_WAIT_S
-        while not self.stop_requested and self.context.ok() and self._unmatched() \
-                and time.monotonic() < end:
+        unmatched: list[str] = []
+        while not self.stop_requested and self.context.ok():
+            unmatched = self._unmatched()
+            if not unmatched or time.monotonic() >= end:
+                break
             lean.spin_once(10_000_000)
-        if self._unmatched():
-            self.get_logger().warning(f"starting with unmatched subscribers on "
-                                      f"{self._unmatched()} (incompatible QoS?)")
         if self.stop_requested or not self.context.ok():
             return
+        if unmatched:
+            self.get_logger().warning(f"starting with unmatched subscribers on {unmatched} "
+                                      "(incompatible QoS?)")
         self.get_logger().info(f"graph connected; starting in {self.params['mode']} mode")
         t0, cpu0 = time.monotonic_ns(), time.thread_time_ns()
         try:
