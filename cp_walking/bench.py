@@ -88,13 +88,14 @@ def _timed(fn: Callable, acc: list[int]) -> Callable:
 def core_timing(plan: FootstepPlan, controller: str,
                 frames: list[SensorFrame]) -> dict[str, dict[str, float]]:
     """Per-stage compute [us] of fresh stages replaying ``frames`` (bench-only wrappers: the
-    CP reference (9)-(10) and the IK are timed by wrapping their instance methods)."""
+    CP reference (9)-(10) and the IK are timed by wrapping their instance methods, which adds
+    the wrappers' own cost, about 0.3 us per call, to the totals)."""
     from cp_walking.walking_loop import build_stages
 
     st = build_stages(plan, DEFAULT_PARAMS_FILE, controller)
     ref_acc, ik_acc = [0], [0]
     ref = st.cp.reference
-    for name in ("xi_d", "xi_target", "segment_index"):
+    for name in ("_xi_d_xy", "segment_index"):  # the stage's calls into the reference
         object.__setattr__(ref, name, _timed(getattr(ref, name), ref_acc))
     st.whole_body.ik.solve = _timed(st.whole_body.ik.solve, ik_acc)
     out = {k: np.zeros(len(frames)) for k in (*STAGES, "total")}

@@ -186,7 +186,7 @@ class WholeBodyIK:
             J[3:9] = pin.getFrameJacobian(m, d, self._sole_l, _LOCAL)
             J[9:15] = pin.getFrameJacobian(m, d, self._sole_r, _LOCAL)
             J[15:18] = pin.getFrameJacobian(m, d, self._pelvis, _LOCAL)[3:6]
-            np.matmul(J, J.T, out=JJt)
+            np.dot(J, J.T, out=JJt)
             self._JJt_diag += self.damping + 0.1 * float(e @ e)
             self._llt.compute(JJt)
             dv = J.T @ self._llt.solve(e)

@@ -24,12 +24,7 @@ from cp_walking.params import ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import SensorFrame
 from cp_walking.state import EstimatedState
-from cp_walking.wrench_estimation import (
-    DEFAULT_MIN_FZ_N,
-    _ground_reaction_unchecked,
-    _ldot_unchecked,
-    _zmp_unchecked,
-)
+from cp_walking.wrench_estimation import DEFAULT_MIN_FZ_N, _ldot_unchecked, _zmp_unchecked
 
 G = 9.81
 _SIDES = ("left", "right")
@@ -101,22 +96,20 @@ class StateEstimator:
         self._alpha_mb = _lowpass_alpha(config.multibody_cutoff, config.dt)
         self._z_ddot = 0.0
         self._moments = np.zeros(2)
-        # IMU mounting: rotation of the IMU site relative to the base (root joint) frame.
+        # IMU mounting: the base orientation is q_base = q_imu * q_imu_in_base^-1
         frame = robot.model.frames[robot.imu_frame]
-        self._r_imu_in_base = frame.placement.rotation.copy()
+        self._q_base_in_imu = pin.Quaternion(frame.placement.rotation).inverse()
         self._sole_ids = dict(robot.sole_frame)
         self._sensor_ids = dict(robot.sensor_frame)
-        self._origin = np.zeros(3)
         geom = robot.foot
-        self._sole_mass = geom.sole_mass if config.compensate_sole_weight else 0.0
+        self._sole_weight = g * (geom.sole_mass if config.compensate_sole_weight else 0.0)
         self._sole_com = np.array(geom.sole_com_in_sensor)
 
     def _kinematics(self, frame: SensorFrame) -> tuple[np.ndarray, dict, dict, np.ndarray]:
-        """Forward kinematics with the base at the origin, oriented by the IMU."""
+        """Forward kinematics with the base at the origin B, oriented by the IMU; the world
+        position of B (``offset``) puts the anchor sole at its known ground pose."""
         qw, qx, qy, qz = np.asarray(frame.imu_quat, dtype=float).tolist()
-        r_imu = pin.Quaternion(qw, qx, qy, qz).normalized().toRotationMatrix()
-        r_base = r_imu @ self._r_imu_in_base.T
-        quat = pin.Quaternion(r_base)
+        quat = pin.Quaternion(qw, qx, qy, qz).normalized() * self._q_base_in_imu
         q = self._q
         q[3:7] = quat.coeffs()  # (x, y, z, w); q[0:3] stays 0: base at the origin
         q[7:] = frame.q
@@ -131,6 +124,24 @@ class StateEstimator:
         offset = self.anchor_pose[:3] - soles[self.anchor].translation
         return com0, soles, sensors, offset
 
+    def _ground_reaction(self, force: np.ndarray, torque: np.ndarray,
+                         sensor: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+        """Ground reaction (3,) N, (3,) N m through one foot, in world axes about B.
+
+        The sensor wrench moved by the sensor pose ``sensor`` = (R, s) in the B frame
+        (f = R f_s, t_B = R t_s + s x f), plus the sole weight m_s g at the sole CoM c, which
+        the sensor does not see (f_z += m_s g, t_B += c x (0, 0, m_s g)); the same model as
+        :func:`cp_walking.wrench_estimation.ground_reaction_wrench`."""
+        wrench = sensor.act(pin.Force(force, torque))
+        f, t = wrench.linear, wrench.angular
+        w = self._sole_weight
+        if w != 0.0:
+            cx, cy, _ = sensor.act(self._sole_com).tolist()
+            f[2] += w
+            t[0] += cy * w
+            t[1] -= cx * w
+        return f, t
+
     def update(self, frame: SensorFrame) -> EstimatedState:
         """Estimate the state at ``frame.t`` from one tick of sensor data."""
         frame.check()
@@ -144,15 +155,11 @@ class StateEstimator:
             sole = soles[side]
             p = (sole.translation + offset).tolist()
             feet[side] = np.array((p[0], p[1], p[2], _yaw(sole.rotation)))
-        # foot wrenches -> world, about the world origin (checked sensor data: no re-validation)
-        origin, w, c_s = self._origin, self._sole_mass * self.g, self._sole_com
-        pl, pr = sensors["left"], sensors["right"]
-        fl, tl = _ground_reaction_unchecked(frame.left_force, frame.left_torque,
-                                            pl.translation + offset, pl.rotation, origin, c_s, w)
-        fr, tr = _ground_reaction_unchecked(frame.right_force, frame.right_torque,
-                                            pr.translation + offset, pr.rotation, origin, c_s, w)
+        # foot wrenches in world axes about B, which sits at ``offset`` in the world
+        fl, tl = self._ground_reaction(frame.left_force, frame.left_torque, sensors["left"])
+        fr, tr = self._ground_reaction(frame.right_force, frame.right_torque, sensors["right"])
         contact = self.contact.update(float(fl[2]), float(fr[2]))
-        zmp = _zmp_unchecked(fl, tl, fr, tr, origin, 0.0, DEFAULT_MIN_FZ_N)
+        zmp = _zmp_unchecked(fl, tl, fr, tr, offset, 0.0, DEFAULT_MIN_FZ_N)
         # CoM velocity: finite difference + first-order low-pass
         if self._com_prev is not None:
             raw = (com - self._com_prev) / self.config.dt
