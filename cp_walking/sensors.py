@@ -26,6 +26,16 @@ def stamp_to_seconds(stamp_ns: int) -> float:
     return stamp_ns * 1e-9
 
 
+def elapsed_periods(t: float, t_prev: float, dt: float) -> int:
+    """Whole control periods ``dt`` [s] from ``t_prev`` to ``t`` [s] (rounded).
+
+    1 in lockstep; more when a stage missed ticks (real-time mode, a slow consumer), so its
+    integrators and filters advance by the sim time that really passed: ``n * dt``, which is
+    exactly ``dt`` for ``n = 1`` (the lockstep trajectory is unchanged to the bit).
+    """
+    return round((t - t_prev) / dt)
+
+
 @dataclass
 class SensorFrame:
     """One tick of sensor data.

@@ -22,7 +22,7 @@ import pinocchio as pin
 from cp_walking.contact import ContactDetector, ContactState
 from cp_walking.params import ParamSpec
 from cp_walking.robot_model import RobotModel
-from cp_walking.sensors import SensorFrame
+from cp_walking.sensors import SensorFrame, elapsed_periods
 from cp_walking.state import EstimatedState
 from cp_walking.wrench_estimation import DEFAULT_MIN_FZ_N, _ldot_unchecked, _zmp_unchecked
 
@@ -65,7 +65,8 @@ class EstimatorConfig:
 
 
 def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:
-    """Gain of a first-order low-pass y += alpha (u - y) with the given cutoff."""
+    """Gain of a first-order low-pass y += alpha (u - y) with the given cutoff [Hz], updated
+    every ``dt`` [s]."""
     tau = 1.0 / (2.0 * math.pi * cutoff_hz)
     return dt / (dt + tau)
 
@@ -91,6 +92,7 @@ class StateEstimator:
         self.anchor_pose = np.array((left_foot[0], left_foot[1], 0.0, left_foot[2]))
         self._q = pin.neutral(robot.model)
         self._com_prev: np.ndarray | None = None
+        self._t_prev = -math.inf  # time of the previous frame [s]
         self._vel = np.zeros(3)
         self._alpha = _lowpass_alpha(config.com_velocity_cutoff, config.dt)
         self._alpha_mb = _lowpass_alpha(config.multibody_cutoff, config.dt)
@@ -143,8 +145,17 @@ class StateEstimator:
         return f, t
 
     def update(self, frame: SensorFrame) -> EstimatedState:
-        """Estimate the state at ``frame.t`` from one tick of sensor data."""
+        """Estimate the state at ``frame.t`` from one tick of sensor data.
+
+        Frames need not come every tick: the CoM velocity and the filters advance by the sim
+        time since the previous frame (whole ticks of ``dt``). A frame not later than the
+        previous one raises :class:`EstimationError` and changes nothing."""
         frame.check()
+        t = float(frame.t)
+        n = 1 if self._com_prev is None else elapsed_periods(t, self._t_prev, self.config.dt)
+        if n < 1:
+            raise EstimationError(f"sensor frame at t = {t} s is not after the previous one "
+                                  f"(t = {self._t_prev} s): repeated or out of order")
         com0, soles, sensors, offset = self._kinematics(frame)
         com = com0 + offset
         feet = {}
@@ -161,10 +172,15 @@ class StateEstimator:
         contact = self.contact.update(float(fl[2]), float(fr[2]))
         zmp = _zmp_unchecked(fl, tl, fr, tr, offset, 0.0, DEFAULT_MIN_FZ_N)
         # CoM velocity: finite difference + first-order low-pass
+        dt = self.config.dt
+        a, a_mb = (self._alpha, self._alpha_mb) if n == 1 else (
+            _lowpass_alpha(self.config.com_velocity_cutoff, n * dt),
+            _lowpass_alpha(self.config.multibody_cutoff, n * dt))
         if self._com_prev is not None:
-            raw = (com - self._com_prev) / self.config.dt
-            self._vel += self._alpha * (raw - self._vel)
+            raw = (com - self._com_prev) / (n * dt)
+            self._vel += a * (raw - self._vel)
         self._com_prev = com
+        self._t_prev = t
         z = float(com[2])
         if z < MIN_COM_HEIGHT:
             raise EstimationError(f"estimated CoM height {z:.3f} m < {MIN_COM_HEIGHT} m: "
@@ -177,9 +193,8 @@ class StateEstimator:
             # multibody moment terms of (13): [-L_dot_y, +L_dot_x] (lip.multibody_moment_terms)
             ldx, ldy, _ = _ldot_unchecked(force, com, zmp.zmp, 0.0)
             moments_raw = np.array((-ldy, ldx))
-            a = self._alpha_mb
-            self._z_ddot += a * (z_ddot_raw - self._z_ddot)
-            self._moments += a * (moments_raw - self._moments)
+            self._z_ddot += a_mb * (z_ddot_raw - self._z_ddot)
+            self._moments += a_mb * (moments_raw - self._moments)
             z_ddot, moments = self._z_ddot, self._moments.copy()
         else:
             z_ddot, moments = -self.g, np.zeros(2)

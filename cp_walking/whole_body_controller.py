@@ -24,6 +24,7 @@ from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.kinematics import WholeBodyIK
 from cp_walking.params import ParamSpec
 from cp_walking.robot_model import RobotModel
+from cp_walking.sensors import elapsed_periods
 from cp_walking.state import CpCommand, EstimatedState, check_state
 from cp_walking.swing import _swing_pose
 from cp_walking.validation import require_finite, require_positive
@@ -121,6 +122,7 @@ class WholeBodyStage:
         self._q = np.array(q_full_init, dtype=float)
         self._grounded: dict[str, np.ndarray] | None = None
         self._zmp_alpha = config.dt / (config.dt + config.zmp_filter_time)
+        self._t_prev = -math.inf  # time of the previous update [s]
         self._zmp_filtered = np.zeros(2)
         self._started = False
         self._lift: dict[int, tuple[float, np.ndarray]] = {}
@@ -201,10 +203,19 @@ class WholeBodyStage:
         zp = cmd.zmp_projected
         if not math.isfinite(float(zp.dot(zp))):
             require_finite("cp_command.zmp_projected", zp)
+        # the integrators advance by the sim time since the previous update (whole ticks):
+        # a stage that missed ticks (real-time mode) keeps the walk's time scale
+        n = elapsed_periods(state.t, self._t_prev, c.dt) if self._started else 1
+        if n < 1:
+            raise ValueError(f"state at t = {state.t} s is not after the previous one "
+                             f"(t = {self._t_prev} s): repeated or out of order")
+        self._t_prev = state.t
         if not self._started:
             self.admittance.reset(state.com[:2], (0.0, 0.0))
             self._zmp_filtered = np.array(zp, dtype=float)
             self._started = True
+        dt, alpha = (c.dt, self._zmp_alpha) if n == 1 else (
+            n * c.dt, n * c.dt / (n * c.dt + c.zmp_filter_time))
         com = state.com.tolist()
         if c.controller == LIP:
             fz = self.mass * self.g
@@ -217,11 +228,12 @@ class WholeBodyStage:
             if not z > 0.0:
                 require_positive("com_height", z)
         # first-order filter of the projected ZMP (see ``zmp_filter_time``)
-        self._zmp_filtered += self._zmp_alpha * (zp - self._zmp_filtered)
+        self._zmp_filtered += alpha * (zp - self._zmp_filtered)
         pdx, pdy = self._zmp_filtered.tolist()
         px, py = state.zmp.tolist()
         adm = self.admittance
-        holding = adm._step(px, py, pdx, pdy, com[0], com[1], z, fz, mx, my, state.zmp_valid)
+        holding = adm._step(px, py, pdx, pdy, com[0], com[1], z, fz, mx, my, state.zmp_valid,
+                            dt)
         xd, yd = adm._x
         v_d = np.zeros(2) if holding else np.array(adm._v)
         tp = state.t - c.walk_start_time

@@ -111,10 +111,12 @@ class ZmpAdmittance:
         fz_total: float,
         moment: ArrayLike | None = None,
         in_contact: bool = True,
+        dt: float | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """One tick: measured ZMP ``p`` (2,) m, desired (projected) ZMP ``p_d`` (2,) m, measured
         CoM ``x`` (2,) m, CoM height above ground ``z`` m (> 0), total vertical force ``F_z`` N,
-        multibody moment ``M`` (2,) Nm (default 0). Returns ``(x_d, v_d, a_d)``, each (2,).
+        multibody moment ``M`` (2,) Nm (default 0); ``dt`` s the time since the previous update
+        (default: the tick). Returns ``(x_d, v_d, a_d)``, each (2,).
         """
         px, py = _vec2("zmp", zmp)
         pdx, pdy = _vec2("zmp_desired", zmp_desired)
@@ -122,13 +124,16 @@ class ZmpAdmittance:
         z = require_positive("com_height", com_height)
         fz = require_finite_scalar("fz_total", fz_total)
         mx, my = (0.0, 0.0) if moment is None else _vec2("moment", moment)
-        if self._step(px, py, pdx, pdy, cx, cy, z, fz, mx, my, in_contact):
+        step = self._dt if dt is None else require_positive("dt", dt)
+        if self._step(px, py, pdx, pdy, cx, cy, z, fz, mx, my, in_contact, step):
             return np.array(self._x), np.zeros(2), np.zeros(2)
         return np.array(self._x), np.array(self._v), np.array(self._a)
 
     def _step(self, px: float, py: float, pdx: float, pdy: float, cx: float, cy: float,
-              z: float, fz: float, mx: float, my: float, in_contact: bool) -> bool:
-        """:meth:`update` on checked floats (z > 0); updates the state, True when holding."""
+              z: float, fz: float, mx: float, my: float, in_contact: bool,
+              dt: float) -> bool:
+        """:meth:`update` on checked floats (z > 0, dt > 0 s); updates the state, True when
+        holding."""
         if not in_contact or fz < self._min_fz:
             self.holding = True
             self.saturated = False
@@ -152,7 +157,6 @@ class ZmpAdmittance:
                 ay, sat = math.copysign(lim, ay), True
         self.saturated = sat
 
-        dt = self._dt
         vx = self._v[0] + ax * dt
         vy = self._v[1] + ay * dt
         self._v = [vx, vy]
