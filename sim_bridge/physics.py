@@ -62,10 +62,8 @@ class BipedSim:
         self._sole_site = {s: _id(m, J.mjOBJ_SITE, f"{s}_sole_site") for s in SIDES}
         self._sole_geom = {s: _id(m, J.mjOBJ_GEOM, f"{s}_sole_geom") for s in SIDES}
         self._floor = _id(m, J.mjOBJ_GEOM, "floor")
-        self._sole_ids = np.array(sorted(self._sole_geom.values()))
-        #: geoms allowed to touch the floor (the soles), indexed by geom id
-        self._may_touch_floor = np.zeros(m.ngeom, dtype=bool)
-        self._may_touch_floor[self._sole_ids] = True
+        #: geoms allowed to touch the floor (the soles)
+        self._may_touch_floor = frozenset(self._sole_geom.values())
         if self._floor != 0:
             raise ValueError("the floor must be the first geom")
         # subtree CoM of the pelvis = whole robot (world body excluded)
@@ -177,10 +175,12 @@ class BipedSim:
 
     def non_foot_floor_contact(self) -> bool:
         """True if any robot geom other than the two soles touches the floor (a fall)."""
-        pairs = self.data.contact.geom  # (ncon, 2)
-        ok, floor = self._may_touch_floor, self._floor  # 1 kHz path: a lookup, no np.isin
-        return not (ok[pairs[pairs[:, 0] == floor, 1]].all()
-                    and ok[pairs[pairs[:, 1] == floor, 0]].all())
+        ok, floor = self._may_touch_floor, self._floor
+        # 1 kHz path: a few contacts, plain ints (1 us; boolean-mask numpy took 10 us)
+        for a, b in self.data.contact.geom.tolist():  # (ncon, 2) geom ids
+            if (a == floor and b not in ok) or (b == floor and a not in ok):
+                return True
+        return False
 
     def sole_floor_force_truth(self, side: str) -> float:
         """Sum of the normal contact forces between this sole and the floor (N)."""

@@ -469,7 +469,9 @@ class LabelledLayout:
         return dict(zip(self.names, self.unpack(msg, source).tolist(), strict=True))
 
     def _check_finite(self, arr: NDArray[np.float64], source: str) -> None:
-        bad = np.flatnonzero(~np.isfinite(arr))
+        if math.isfinite(arr.dot(arr)):  # a finite sum of squares: all finite (1 kHz path)
+            return
+        bad = np.flatnonzero(~np.isfinite(arr))  # NaN/inf, or an overflow of huge values
         if bad.size:
             fields = ", ".join(f"{self.names[i]}={float(arr[i])!r}" for i in bad[:5])
             raise LabelError(f"{source}: non-finite field(s) {fields}")
