@@ -16,7 +16,7 @@ from cp_walking.cp_reference import CpReference, build_reference
 from cp_walking.footsteps import FootstepPlan
 from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.lip import omega as lip_omega
-from cp_walking.params import ParamSpec
+from cp_walking.params import ParamsConfig, ParamSpec
 from cp_walking.state import CpCommand, EstimatedState, check_state
 from cp_walking.support_polygon import _project, _support_vertices
 from cp_walking.validation import require_positive
@@ -42,7 +42,7 @@ CP_CONTROLLER_PARAMS = (
 
 
 @dataclass(frozen=True)
-class CpControllerConfig:
+class CpControllerConfig(ParamsConfig):
     """Validated settings of the CP controller (see :data:`CP_CONTROLLER_PARAMS`)."""
 
     controller: str
@@ -51,10 +51,6 @@ class CpControllerConfig:
     walk_start_time: float
     support_margin: float
     preview_steps: int
-
-    @classmethod
-    def from_params(cls, p: dict) -> CpControllerConfig:
-        return cls(**{s.name: p[s.name] for s in CP_CONTROLLER_PARAMS})
 
 
 class CpControllerStage:

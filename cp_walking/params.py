@@ -8,14 +8,25 @@ the same file through :func:`load_node_params`, so both run the same numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
 DEFAULT_PARAMS_FILE = CONFIG_DIR / "cp_walking.yaml"
+
+
+class ParamsConfig:
+    """Base of the stages' frozen config dataclasses: one field per :class:`ParamSpec`."""
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> Self:
+        """The config of the validated parameters ``p`` (extra keys are ignored; a missing
+        one raises ``KeyError`` naming it)."""
+        return cls(**{f.name: p[f.name] for f in fields(cls)})  # type: ignore[arg-type]
 
 
 class ParameterError(ValueError):

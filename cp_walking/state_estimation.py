@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from cp_walking.contact import ContactDetector, ContactState
-from cp_walking.params import ParamSpec
+from cp_walking.params import ParamsConfig, ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import SensorFrame, elapsed_periods
 from cp_walking.state import EstimatedState
@@ -49,7 +49,7 @@ STATE_ESTIMATOR_PARAMS = (
 
 
 @dataclass(frozen=True)
-class EstimatorConfig:
+class EstimatorConfig(ParamsConfig):
     """Validated settings of :class:`StateEstimator` (see :data:`STATE_ESTIMATOR_PARAMS`)."""
 
     contact_on_threshold: float
@@ -58,10 +58,6 @@ class EstimatorConfig:
     multibody_cutoff: float
     compensate_sole_weight: bool
     dt: float
-
-    @classmethod
-    def from_params(cls, p: dict) -> EstimatorConfig:
-        return cls(**{s.name: p[s.name] for s in STATE_ESTIMATOR_PARAMS})
 
 
 def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:

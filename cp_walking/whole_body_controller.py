@@ -22,7 +22,7 @@ from cp_walking.cp_controller import EXTENDED, LIP
 from cp_walking.footsteps import FootstepPlan
 from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.kinematics import WholeBodyIK
-from cp_walking.params import ParamSpec
+from cp_walking.params import ParamsConfig, ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import elapsed_periods
 from cp_walking.state import CpCommand, EstimatedState, check_state
@@ -61,7 +61,7 @@ WHOLE_BODY_PARAMS = (
 
 
 @dataclass(frozen=True)
-class WholeBodyConfig:
+class WholeBodyConfig(ParamsConfig):
     """Validated settings of :class:`WholeBodyStage` (see :data:`WHOLE_BODY_PARAMS`)."""
 
     controller: str
@@ -77,10 +77,6 @@ class WholeBodyConfig:
     dt: float
     ik_max_iterations: int
     ik_tolerance: float
-
-    @classmethod
-    def from_params(cls, p: dict) -> WholeBodyConfig:
-        return cls(**{s.name: p[s.name] for s in WHOLE_BODY_PARAMS})
 
 
 @dataclass

@@ -202,3 +202,23 @@ def test_param_spec_rejects_an_unknown_kind_and_core_defaults_apply():
         validate_params("probe", specs, {"gain": 0.5, "w": [1.0, -2.0]})
     with pytest.raises(ValueError, match="'gain' is missing"):
         validate_params("probe", specs, {})
+
+
+@pytest.mark.parametrize("config, specs", [
+    ("cp_walking.state_estimation:EstimatorConfig", "STATE_ESTIMATOR_PARAMS"),
+    ("cp_walking.cp_controller:CpControllerConfig", "CP_CONTROLLER_PARAMS"),
+    ("cp_walking.whole_body_controller:WholeBodyConfig", "WHOLE_BODY_PARAMS"),
+])
+def test_stage_configs_have_one_field_per_declared_parameter(config, specs):
+    import dataclasses
+    import importlib
+
+    module, name = config.split(":")
+    mod = importlib.import_module(module)
+    cls, spec_list = getattr(mod, name), getattr(mod, specs)
+    assert [f.name for f in dataclasses.fields(cls)] == [s.name for s in spec_list]
+    params = {s.name: s.default for s in spec_list}
+    assert cls.from_params(params) == cls(**params)
+    del params[spec_list[0].name]
+    with pytest.raises(KeyError, match=spec_list[0].name):
+        cls.from_params(params)
