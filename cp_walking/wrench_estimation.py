@@ -132,16 +132,6 @@ def _add_sole_weight(f_w: NDArray, t_o: NDArray, rot: NDArray, c_s: NDArray, s: 
     t_o[1] -= (float(c[0]) + float(s[0]) - float(o[0])) * w
 
 
-def _ground_reaction_unchecked(
-    f_s: NDArray, t_s: NDArray, s: NDArray, rot: NDArray, o: NDArray, c_s: NDArray, w: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`ground_reaction_wrench` on validated arrays with sole weight ``w`` = m_s g N."""
-    f_w, t_o = _sensor_wrench_unchecked(f_s, t_s, s, rot, o)
-    if w != 0.0:
-        _add_sole_weight(f_w, t_o, rot, c_s, s, o, w)
-    return f_w, t_o
-
-
 def _cop(f: NDArray, t: NDArray, o: NDArray, plane_z: float) -> NDArray[np.float64]:
     dz = plane_z - float(o[2])
     fz = float(f[2])

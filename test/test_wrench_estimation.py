@@ -185,3 +185,26 @@ def test_angular_momentum_rate_consistent_with_eq13():
 def test_non_finite_inputs_raise_naming_quantity(call, name):
     with pytest.raises(NonFiniteInputError, match=name):
         call()
+
+
+def test_estimator_ground_reaction_is_ground_reaction_wrench():
+    """The estimator's 1 kHz path (pinocchio SE3 action) and the reference function agree."""
+    import pinocchio as pin
+
+    from cp_walking.footsteps import load_plan
+    from cp_walking.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
+    from cp_walking.walking_loop import build_stages
+
+    est = build_stages(load_plan(CONFIG_DIR / "paper_plan.yaml"), DEFAULT_PARAMS_FILE).estimator
+    foot = est.robot.foot
+    assert est.config.compensate_sole_weight and foot.sole_mass > 0.0
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        pose = pin.SE3(pin.Quaternion(rng.normal(size=4)).normalized().matrix(),
+                       rng.normal(size=3))
+        f, t = rng.normal(size=3) * 100.0, rng.normal(size=3) * 10.0
+        got = est._ground_reaction(f, t, pose)
+        want = ground_reaction_wrench(f, t, pose.translation, pose.rotation, np.zeros(3),
+                                      foot.sole_mass, foot.sole_com_in_sensor, est.g)
+        np.testing.assert_allclose(got[0], want[0], atol=1e-12)
+        np.testing.assert_allclose(got[1], want[1], atol=1e-12)
