@@ -5,8 +5,10 @@ sensor origin, in the sensor frame, as the wrench the sole exerts on the leg (st
 ``f_z > 0``). Everything else is in the world frame (z up, ground at ``z = 0``), torques are
 always given *about a stated world point* ``o``.
 
-All functions run every 1 ms tick, so the 3-vector algebra is plain float math (``np.cross``
-on (3,) arrays costs several microseconds).
+The ZMP and L-dot fast paths (``_zmp_unchecked``, ``_ldot_unchecked``) run every 1 ms tick
+in the estimator, so their 3-vector algebra is plain float math (``np.cross`` on (3,)
+arrays costs several microseconds); the estimator moves the foot wrenches with pinocchio's
+SE3 action, which equals :func:`ground_reaction_wrench` (tested).
 """
 
 from __future__ import annotations
