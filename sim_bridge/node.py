@@ -47,6 +47,7 @@ from cp_walking.params import ParameterError, ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.walking_loop import initial_configuration
+from sim_bridge.command_extrapolation import extrapolated_command
 from sim_bridge.physics import JOINT_NAMES, BipedSim
 from sim_bridge.sensor_frame import read_sensor_frame
 
@@ -60,6 +61,10 @@ SIM_BRIDGE_PARAMS = (
               default=1000.0, minimum=1.0, maximum=10000.0),
     ParamSpec("command_timeout", "float", "lockstep: wall time to wait for a tick's command "
               "before stepping with the held one [s]", default=0.5, minimum=1e-3, maximum=60.0),
+    ParamSpec("command_extrapolation", "int", "realtime: a tick whose command has not arrived "
+              "extrapolates the last two commands linearly for at most this many ticks, then "
+              "holds (0 = hold at once, as ros2_control's forward command controller)",
+              default=20, minimum=0, maximum=1000),
     ParamSpec("startup_timeout", "float", "lockstep: wall time to wait for the first command "
               "[s]", default=30.0, minimum=1e-3, maximum=600.0),
     ParamSpec("fall_height", "float", "pelvis height below which the robot has fallen [m] "
@@ -98,11 +103,15 @@ class SimBridgeNode(GraphNode):
             raise ParameterError(f"node 'sim_bridge': parameter 'rate' = {p['rate']} Hz does "
                                  f"not match the MJCF timestep {self.sim.timestep} s")
         self.k = 0
-        self.held: np.ndarray | None = None
+        self.held: np.ndarray | None = None  # the last valid command ...
+        self._held_tick = -1  # ... for this tick (of its label, or of its arrival)
+        self._prev: np.ndarray | None = None  # the valid command before it, and its tick
+        self._prev_tick = -1
+        self._extrapolate = p["command_extrapolation"] if p["mode"] == REALTIME else 0
         self.answered = False
         self.fallen = False
         self.stats = {"mode": p["mode"], "ticks": 0, "timeouts": 0, "stale": 0, "rejected": 0,
-                      "overruns": 0}
+                      "overruns": 0, "extrapolated": 0}
         self._lat: list[int] = []
         self._last_cmd_tick = -1
         self._t_pub = np.zeros(1 << 16, dtype=np.int64)
@@ -159,7 +168,10 @@ class SimBridgeNode(GraphNode):
             log.error(f"command for tick {tick} rejected: non-finite value(s) for {bad}; "
                       "holding the last valid command", throttle_duration_sec=1.0)
             return
-        self.held = data[self._cmd_order]
+        cmd_tick = self.k if tick is None else tick
+        if cmd_tick > self._held_tick:
+            self._prev, self._prev_tick = self.held, self._held_tick
+        self.held, self._held_tick = data[self._cmd_order], cmd_tick
 
     # --- one tick ---------------------------------------------------------------------------
     def _publish_tick(self) -> None:
@@ -189,7 +201,12 @@ class SimBridgeNode(GraphNode):
 
     def _step(self) -> None:
         assert self.held is not None
-        self.sim.step(self.held)
+        q = self.held
+        if self._extrapolate and self._held_tick < self.k:  # real time, command missing
+            q = extrapolated_command(q, self._held_tick, self._prev, self._prev_tick, self.k,
+                                     self._extrapolate)
+            self.stats["extrapolated"] += int(q is not self.held)
+        self.sim.step(q)
         self.k += 1
         self.stats["ticks"] = self.k
         self.answered = False

@@ -116,3 +116,52 @@ def test_whole_body_stage_advances_by_the_elapsed_ticks(frames: list) -> None:
     assert dev < 0.1 * travel
     with pytest.raises(ValueError, match="not after the previous one"):
         half.update(states[-2], cmds[-2])
+
+
+def test_extrapolated_command_is_linear_capped_and_holds_without_history() -> None:
+    from sim_bridge.command_extrapolation import extrapolated_command
+
+    q_prev, q_last = np.array([0.0, 1.0]), np.array([0.1, 0.8])
+    assert extrapolated_command(q_last, 10, q_prev, 9, 10, 20) is q_last  # its own tick
+    np.testing.assert_allclose(extrapolated_command(q_last, 10, q_prev, 9, 12, 20), [0.3, 0.4])
+    np.testing.assert_allclose(extrapolated_command(q_last, 10, q_prev, 8, 12, 20),
+                               [0.2, 0.6])  # slope per tick from the two commands' ticks
+    capped = extrapolated_command(q_last, 10, q_prev, 9, 50, 3)
+    np.testing.assert_allclose(capped, [0.4, 0.2])  # at most 3 ticks ahead, then frozen
+    assert extrapolated_command(q_last, 10, None, -1, 12, 20) is q_last
+    assert extrapolated_command(q_last, 10, q_prev, 9, 12, 0) is q_last  # 0 = plain hold
+
+
+def test_walk_survives_missed_control_ticks_with_extrapolated_commands() -> None:
+    """20 % of the ticks without a control update (the bridge's real-time case): with the
+    command extrapolated as the sim bridge does, the paper walk still tracks the CP within the
+    paper's bound (holding the command instead falls: test/perf/walk_control_rate.py)."""
+    from sim_bridge.command_extrapolation import extrapolated_command
+    from sim_bridge.physics import BipedSim
+    from sim_bridge.sensor_frame import read_sensor_frame
+
+    st = build_stages(PLAN, DEFAULT_PARAMS_FILE, "extended")
+    sim = BipedSim()
+    q0 = st.q_full_init
+    sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
+    rng = np.random.default_rng(0)
+    last, prev = (q0[7:].copy(), 0), (None, -1)
+    n = int(round((st.cp.config.walk_start_time + st.whole_body.schedule.end_time + 0.5)
+                  / sim.timestep))
+    err, updates = [], 0
+    for k in range(n):
+        frame = read_sensor_frame(sim, stamp_to_seconds(k * TICK_NS))
+        if k < 10 or rng.random() >= 0.2:
+            s = st.estimator.update(frame)
+            c = st.cp.update(s)
+            last, prev = (st.whole_body.update(s, c).joints, k), last
+            err.append(abs(float(s.cp[0] - c.xi_d[0])))
+            updates += 1
+        sim.step(extrapolated_command(last[0], last[1], prev[0], prev[1], k, 20))
+        assert sim.base_pose()[0][2] > 0.45, f"fell at t = {k * 1e-3:.3f} s"
+    mean_mm = 1e3 * float(np.mean(err))
+    print(f"\n[20 % of the control ticks missed, commands extrapolated] {updates} of {n} "
+          f"updates, mean |e_x| = {mean_mm:.2f} mm")
+    assert updates < 0.85 * n
+    assert st.whole_body.schedule.steps_completed(s.t - st.cp.config.walk_start_time) == 4
+    assert mean_mm < 7.3

@@ -2,9 +2,11 @@
 only every N-th physics tick, or with each tick skipped at random with probability P (as when
 the graph falls behind in real-time mode), or with the command applied D ticks late.
 
-Usage: .venv/bin/python test/perf/walk_control_rate.py [--every 1 2 3] [--skip 0.2 0.5]
-       [--delay 1 3 5]
-Between control updates the robot holds the last joint command. Prints, per case, whether
+Usage: .venv/bin/python test/perf/walk_control_rate.py [--every 1 2 3] [--skip 0.05 0.2 0.5]
+       [--delay 1 3 5] [--extrapolation 0 20]
+Between control updates the robot holds the last joint command (``--extrapolation 0``) or,
+as the sim bridge in real-time mode, extrapolates the last two for at most that many ticks
+(:func:`sim_bridge.command_extrapolation.extrapolated_command`). Prints, per case, whether
 the walk fell (pelvis below 0.45 m), when, and the mean/max CP error over the ticks that
 ran. Not collected by pytest.
 """
@@ -20,18 +22,20 @@ from cp_walking.footsteps import load_plan
 from cp_walking.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
 from cp_walking.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.walking_loop import build_stages
+from sim_bridge.command_extrapolation import extrapolated_command
 from sim_bridge.physics import BipedSim
 from sim_bridge.sensor_frame import read_sensor_frame
 
 
-def walk(runs_at: collections.abc.Callable[[int], bool], delay: int = 0) -> str:
+def walk(runs_at: collections.abc.Callable[[int], bool], delay: int = 0,
+         extrapolation: int = 0) -> str:
     plan = load_plan(CONFIG_DIR / "paper_plan.yaml")
     st = build_stages(plan, DEFAULT_PARAMS_FILE, "extended")
     sim = BipedSim()
     q0 = st.q_full_init
     sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
-    pending = collections.deque([q0[7:].copy()] * delay)
-    q_cmd = q0[7:].copy()
+    pending: collections.deque = collections.deque()
+    last, prev = (q0[7:].copy(), 0), (None, -1)  # (command, tick) of the last two updates
     n = int(round((st.cp.config.walk_start_time + st.whole_body.schedule.end_time + 0.5)
                   / sim.timestep))
     err = []
@@ -40,11 +44,12 @@ def walk(runs_at: collections.abc.Callable[[int], bool], delay: int = 0) -> str:
         if k < 10 or runs_at(k):
             s = st.estimator.update(frame)
             c = st.cp.update(s)
-            pending.append(st.whole_body.update(s, c).joints)
+            pending.append((st.whole_body.update(s, c).joints, k))
             err.append(np.abs(s.cp - c.xi_d))
-        if pending:
-            q_cmd = pending.popleft()
-        sim.step(q_cmd)
+        if pending and (delay == 0 or len(pending) > delay):
+            last, prev = pending.popleft(), last
+        sim.step(extrapolated_command(last[0], last[1], prev[0], prev[1], k, extrapolation)
+                 if last[1] < k else last[0])
         if sim.base_pose()[0][2] < 0.45:
             break
     e = np.array(err) * 1e3
@@ -58,13 +63,17 @@ def main() -> None:
     ap.add_argument("--every", type=int, nargs="*", default=[1, 2, 3])
     ap.add_argument("--skip", type=float, nargs="*", default=[0.2, 0.5])
     ap.add_argument("--delay", type=int, nargs="*", default=[1, 3, 5])
+    ap.add_argument("--extrapolation", type=int, nargs="*", default=[0, 20])
     a = ap.parse_args()
-    for every in a.every:
-        print(f"control every {every} tick(s) ({1000 // every} Hz): "
-              + walk(lambda k, e=every: k % e == 0))
-    rng = np.random.default_rng(0)
-    for p in a.skip:
-        print(f"each tick skipped with probability {p}: " + walk(lambda k, p=p: rng.random() >= p))
+    for x in a.extrapolation:
+        how = "hold" if x == 0 else f"extrapolate <= {x} ticks"
+        for every in a.every:
+            print(f"[{how}] control every {every} tick(s) ({1000 // every} Hz): "
+                  + walk(lambda k, e=every: k % e == 0, extrapolation=x))
+        for p in a.skip:
+            rng = np.random.default_rng(0)
+            print(f"[{how}] each tick skipped with probability {p}: "
+                  + walk(lambda k, p=p, r=rng: r.random() >= p, extrapolation=x))
     for d in a.delay:
         print(f"command applied {d} tick(s) late: " + walk(lambda k: True, delay=d))
 
