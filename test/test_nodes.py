@@ -1,6 +1,6 @@
 """Node tests on real processes over DDS (own ROS_DOMAIN_ID, localhost, everything killed):
 startup parameter validation, bad input on each subscribed topic, the bridge's command
-handling (wrong length, NaN, all-NaN, timeout hold)."""
+handling (wrong length, NaN, all-NaN, timeout hold, real-time extrapolation)."""
 
 from __future__ import annotations
 
@@ -228,4 +228,66 @@ def test_bridge_rejects_bad_commands_holds_on_timeout_and_never_emits_nan(
     assert "holding the last command" in text
     gt = np.array([m.data for m in truth])
     assert np.all(np.isfinite(gt)) and gt[-1][-1] == 0.0  # held command: standing, not fallen
+    assert all(np.all(np.isfinite(m.position)) for m in joint_states)
+
+
+def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
+        tmp_path: Path) -> None:
+    """Real-time mode: commands ramping one joint, then silence (the controller died). The
+    bridge extrapolates the ramp for at most ``command_extrapolation`` ticks, then holds; the
+    setpoint never runs away and nothing goes NaN."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from cp_walking.footsteps import load_plan
+    from cp_walking.nodes import messages as M
+    from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS
+
+    log, stats = tmp_path / "bridge.log", tmp_path / "stats.json"
+    bridge = _start("sim_bridge", log, "-p", "mode:=realtime", "-p", "max_ticks:=1500",
+                    "-p", "command_extrapolation:=20", "-p", f"stats_file:={stats}")
+    probe = _Probe()
+    ramp, knee = 2e-4, 3  # rad per tick on left_knee
+    try:
+        n = probe.node
+        _plan_pub(probe).publish(M.plan_to_msg(load_plan(PAPER)))
+        joint_states: list = []
+        n.create_subscription(JointState, M.JOINT_STATES, joint_states.append, SENSOR_QOS)
+        n.create_subscription(Imu, M.IMU, lambda m: None, SENSOR_QOS)
+        for t in M.WRENCH.values():
+            n.create_subscription(WrenchStamped, t, lambda m: None, SENSOR_QOS)
+        n.create_subscription(Float64MultiArray, M.GROUND_TRUTH, lambda m: None, GRAPH_QOS)
+        cmd_pub = n.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, GRAPH_QOS)
+        sent: dict[int, np.ndarray] = {}
+
+        def answer() -> bool:
+            if not joint_states:
+                return False
+            k = M.stamp_tick(joint_states[-1])
+            if not sent:
+                sent[-1] = np.array(joint_states[0].position)  # the standing setpoint
+            if k <= 300 and k not in sent:
+                q = sent[-1].copy()
+                q[knee] += ramp * k
+                sent[k] = q
+                cmd_pub.publish(M.command_msg(Float64MultiArray(), k, q))
+            return stats.exists()
+
+        assert probe.spin_until(answer, 60), log.read_text()
+        assert bridge.poll() is None
+    finally:
+        probe.close()
+        _stop(bridge)
+    s = json.loads(stats.read_text())
+    last_tick = max(sent)
+    final = np.array(joint_states[-1].position)
+    reached = final[knee] - sent[-1][knee]
+    print(f"\n[real time, controller silent after tick {last_tick}] extrapolated "
+          f"{s['extrapolated']} ticks; knee setpoint ramp reached {reached * 1e3:.2f} mrad "
+          f"(last command {ramp * last_tick * 1e3:.2f} mrad, cap +{ramp * 20 * 1e3:.1f})")
+    assert s["extrapolated"] >= 20  # at least the silent ticks after the last command
+    # extrapolated 20 ticks past the last command, then held (servo error well below 1 mrad):
+    # a hold would stop at the last command, an unbounded ramp would run on for 1200 ticks
+    assert abs(reached - ramp * (last_tick + 20)) < 1e-3
     assert all(np.all(np.isfinite(m.position)) for m in joint_states)
