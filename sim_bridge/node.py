@@ -144,6 +144,11 @@ class SimBridgeNode(GraphNode):
                                     throttle_duration_sec=1.0)
             return
         tick = label_tick(labels)
+        if tick is not None and tick > self.k:  # its sensors are not even published yet
+            self.stats["rejected"] += 1
+            self.get_logger().error(f"command for future tick {tick} rejected (now {self.k})",
+                                    throttle_duration_sec=1.0)
+            return
         lockstep = self.params["mode"] == LOCKSTEP
         if tick is not None and (tick != self.k if lockstep else tick <= self._last_cmd_tick):
             self.stats["stale"] += 1

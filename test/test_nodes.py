@@ -235,7 +235,8 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
         tmp_path: Path) -> None:
     """Real-time mode: commands ramping one joint, then silence (the controller died). The
     bridge extrapolates the ramp for at most ``command_extrapolation`` ticks, then holds; the
-    setpoint never runs away and nothing goes NaN."""
+    setpoint never runs away and nothing goes NaN. A command for a future tick is rejected
+    (it would otherwise make every later command look stale)."""
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64MultiArray
@@ -267,6 +268,9 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
             k = M.stamp_tick(joint_states[-1])
             if not sent:
                 sent[-1] = np.array(joint_states[0].position)  # the standing setpoint
+                bogus = sent[-1].copy()
+                bogus[knee] += 0.5
+                cmd_pub.publish(M.command_msg(Float64MultiArray(), 10**6, bogus))  # future
             if k <= 300 and k not in sent:
                 q = sent[-1].copy()
                 q[knee] += ramp * k
@@ -286,6 +290,7 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
     print(f"\n[real time, controller silent after tick {last_tick}] extrapolated "
           f"{s['extrapolated']} ticks; knee setpoint ramp reached {reached * 1e3:.2f} mrad "
           f"(last command {ramp * last_tick * 1e3:.2f} mrad, cap +{ramp * 20 * 1e3:.1f})")
+    assert s["rejected"] == 1 and "command for future tick 1000000 rejected" in log.read_text()
     assert s["extrapolated"] >= 20  # at least the silent ticks after the last command
     # extrapolated 20 ticks past the last command, then held (servo error well below 1 mrad):
     # a hold would stop at the last command, an unbounded ramp would run on for 1200 ticks
