@@ -165,6 +165,18 @@ def test_estimator_and_admittance_reject_bad_input_and_keep_running(tmp_path: Pa
         probe.spin_until(lambda: False, 1.1)  # error logs are throttled to one per second
         state_pub.publish(Float64MultiArray(data=[0.0] * 3))
         assert probe.spin_until(lambda: "labels do not match" in adm_log.read_text(), 10)
+        # 6. the IMU stops while the other sensors go on: the estimator names it, then resumes
+        imu_pub, pubs["imu"] = pubs["imu"], n.create_publisher(Imu, "/unused_imu", SENSOR_QOS)
+        for tick in range(3, 3 + 60):
+            send(tick)
+        assert probe.spin_until(lambda: "stale sensor" in est_log.read_text(), 10)
+        text = est_log.read_text()
+        assert "/imu_sensor_broadcaster/imu (last tick 2)" in text, text
+        assert "/joint_states" not in text.split("stale sensor")[1].split("\n")[0]
+        pubs["imu"] = imu_pub
+        send(70)
+        assert probe.spin_until(lambda: any(len(m.data) > 1 and m.data[0] == 0.07
+                                            for m in states), 10), est_log.read_text()[-500:]
         assert est.poll() is None and adm.poll() is None  # both keep running
         # no CP command was ever sent, so no joint command; none carries NaN anyway
         assert all(np.all(np.isfinite(c.data)) for c in commands)
@@ -246,7 +258,7 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
     from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS
 
     log, stats = tmp_path / "bridge.log", tmp_path / "stats.json"
-    bridge = _start("sim_bridge", log, "-p", "mode:=realtime", "-p", "max_ticks:=1500",
+    bridge = _start("sim_bridge", log, "-p", "mode:=realtime", "-p", "max_ticks:=2000",
                     "-p", "command_extrapolation:=20", "-p", f"stats_file:={stats}")
     probe = _Probe()
     ramp, knee = 2e-4, 3  # rad per tick on left_knee
@@ -260,20 +272,20 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
             n.create_subscription(WrenchStamped, t, lambda m: None, SENSOR_QOS)
         n.create_subscription(Float64MultiArray, M.GROUND_TRUTH, lambda m: None, GRAPH_QOS)
         cmd_pub = n.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, GRAPH_QOS)
+        assert probe.spin_until(lambda: bool(joint_states), 30), log.read_text()
+        standing = np.array(joint_states[0].position)
+        bogus = standing.copy()
+        bogus[knee] += 0.5
+        cmd_pub.publish(M.command_msg(Float64MultiArray(), 10**6, bogus))  # a future tick
+        assert probe.spin_until(lambda: "future tick" in log.read_text(), 10), log.read_text()
+        k0 = M.stamp_tick(joint_states[-1])
         sent: dict[int, np.ndarray] = {}
 
         def answer() -> bool:
-            if not joint_states:
-                return False
             k = M.stamp_tick(joint_states[-1])
-            if not sent:
-                sent[-1] = np.array(joint_states[0].position)  # the standing setpoint
-                bogus = sent[-1].copy()
-                bogus[knee] += 0.5
-                cmd_pub.publish(M.command_msg(Float64MultiArray(), 10**6, bogus))  # future
-            if k <= 300 and k not in sent:
-                q = sent[-1].copy()
-                q[knee] += ramp * k
+            if k0 <= k <= k0 + 300 and k not in sent:
+                q = standing.copy()
+                q[knee] += ramp * (k - k0)
                 sent[k] = q
                 cmd_pub.publish(M.command_msg(Float64MultiArray(), k, q))
             return stats.exists()
@@ -284,15 +296,15 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
         probe.close()
         _stop(bridge)
     s = json.loads(stats.read_text())
-    last_tick = max(sent)
+    last_tick = max(sent) - k0
     final = np.array(joint_states[-1].position)
-    reached = final[knee] - sent[-1][knee]
+    reached = final[knee] - standing[knee]
     print(f"\n[real time, controller silent after tick {last_tick}] extrapolated "
           f"{s['extrapolated']} ticks; knee setpoint ramp reached {reached * 1e3:.2f} mrad "
           f"(last command {ramp * last_tick * 1e3:.2f} mrad, cap +{ramp * 20 * 1e3:.1f})")
     assert s["rejected"] == 1 and "command for future tick 1000000 rejected" in log.read_text()
     assert s["extrapolated"] >= 20  # at least the silent ticks after the last command
     # extrapolated 20 ticks past the last command, then held (servo error well below 1 mrad):
-    # a hold would stop at the last command, an unbounded ramp would run on for 1200 ticks
+    # a hold would stop at the last command, an unbounded ramp would run on to the end
     assert abs(reached - ramp * (last_tick + 20)) < 1e-3
     assert all(np.all(np.isfinite(m.position)) for m in joint_states)

@@ -151,9 +151,10 @@ class RawSensorFrameAssembler:
     """Serialized sensor messages of one tick -> :class:`SensorFrame` (as :func:`frame_from_msgs`).
 
     :meth:`put` stores one message by kind (``joint_states``, ``imu``, ``left``, ``right``)
-    and returns the tick once all four carry the same stamp (else None). Joint names are
-    re-parsed only when their bytes change. Raises ValueError on a malformed message or a
-    joint-name / length mismatch.
+    and returns the tick once all four carry the same stamp (else None); :attr:`newest_ns` is
+    the newest stamp seen and :meth:`lagging` names the kinds behind it (a stale sensor).
+    Joint names are re-parsed only when their bytes change. Raises ValueError on a malformed
+    message or a joint-name / length mismatch.
     """
 
     KINDS = ("joint_states", "imu", "left", "right")
@@ -161,6 +162,7 @@ class RawSensorFrameAssembler:
     def __init__(self, expected: Sequence[str]) -> None:
         self.expected = tuple(expected)
         self._ns = dict.fromkeys(self.KINDS, -1)
+        self.newest_ns = -1
         self._raw: dict[str, bytes] = {}
         self._names: bytes | None = None
         self._order = np.arange(len(self.expected))
@@ -172,10 +174,18 @@ class RawSensorFrameAssembler:
             raise ValueError(f"{kind}: malformed message: {exc}") from None
         self._ns[kind] = ns
         self._raw[kind] = raw
+        if ns > self.newest_ns:
+            self.newest_ns = ns
         first = self._ns["joint_states"]
         if first < 0 or any(self._ns[k] != first for k in self.KINDS):
             return None
         return first // TICK_NS
+
+    def lagging(self, ticks: int) -> dict[str, int]:
+        """``{kind: its newest tick}`` of the kinds more than ``ticks`` ticks behind the newest
+        stamp (-1: never received)."""
+        return {k: ns // TICK_NS if ns >= 0 else -1 for k, ns in self._ns.items()
+                if self.newest_ns - ns > ticks * TICK_NS}
 
     def frame(self) -> SensorFrame:
         """SensorFrame of the complete tick (time [s] = ``stamp_to_seconds`` of the stamp)."""

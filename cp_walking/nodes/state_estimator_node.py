@@ -3,6 +3,8 @@
 Thin wrapper of :class:`cp_walking.state_estimation.StateEstimator` (CoM, CP (2), ZMP, F_z and
 the moment terms of (13)). A tick is processed once all four messages with its stamp arrived;
 a frame holding NaN/inf or of the wrong size is logged and dropped (no state for that tick).
+A sensor topic that stops while the others go on (no complete tick for ``STALE_TICKS`` ticks)
+is logged by name.
 """
 
 from __future__ import annotations
@@ -25,8 +27,13 @@ from cp_walking.nodes.messages import (
 from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS, run_node
 from cp_walking.nodes.stages import make_estimator
 from cp_walking.robot_model import JOINT_NAMES, RobotModel
+from cp_walking.sensors import TICK_NS
 from cp_walking.state_estimation import STATE_ESTIMATOR_PARAMS, EstimationError
 from cp_walking.validation import NonFiniteInputError
+
+STALE_TICKS = 50  # ticks without a complete sensor tick before the lagging topics are named
+_TOPICS = {"joint_states": JOINT_STATES, "imu": IMU, "left": WRENCH["left"],
+           "right": WRENCH["right"]}
 
 
 class StateEstimatorNode(GraphNode):
@@ -62,7 +69,19 @@ class StateEstimatorNode(GraphNode):
                 return
             if tick is not None and tick > self._last_tick:
                 self._tick(tick)
+            elif tick is None and self._frames.newest_ns - self._last_tick * TICK_NS \
+                    > STALE_TICKS * TICK_NS:
+                self._report_stale()
         return cb
+
+    def _report_stale(self) -> None:
+        lag = self._frames.lagging(STALE_TICKS)
+        if lag:
+            newest = self._frames.newest_ns // TICK_NS
+            names = ", ".join(f"{_TOPICS[k]} (last tick {t})" for k, t in lag.items())
+            self.get_logger().error(f"stale sensor: no complete tick since tick "
+                                    f"{self._last_tick}, the others are at tick {newest}: "
+                                    f"{names}", throttle_duration_sec=1.0)
 
     def _tick(self, tick: int) -> None:
         self._last_tick = tick
