@@ -3,8 +3,9 @@
 Measures, side by side on the same (shared, noisy) machine: per-stage core compute on recorded
 sensor frames, the in-process real-time factor, its scaling with the plan length, the ROS graph
 in lockstep (RTF, CPU per node, sensor->command latency) and in real time (rate, period jitter,
-latency, unanswered ticks), the recording overhead, and the walk quality of ``run_walk`` per
-plan and CP law (eqs. (5) LIP and (17)-(18) extended). Prints figures; asserts nothing.
+latency, unanswered ticks), the recording overhead, the whole paper walk in real time
+(composed), and the walk quality of ``run_walk`` per plan and CP law (eqs. (5) LIP and
+(17)-(18) extended). Prints figures; asserts nothing.
 Times in us (1 tick = 1000 us), RTF = sim seconds per wall second.
 """
 
@@ -158,6 +159,25 @@ def config_key(mode: str, compose: str, observe_all: bool, record: bool) -> str:
                      *(() if observe_all else ("gt-only",))))
 
 
+def realtime_walk(compose: str = "all") -> dict[str, Any]:
+    """The whole paper walk in real-time mode (``compose`` layout, extended law): whether it
+    walks, its CP error and the bridge's rate, latency and extrapolated ticks."""
+    from cp_walking.launch_graph import run_launch
+
+    res = run_launch(CONFIG_DIR / "paper_plan.yaml", "extended", "realtime", None,
+                     progress=False, domain_id=80 + os.getpid() % 15, compose=compose)
+    m = res.metrics or {}
+    st = m.get("sim_bridge", {})
+    lat = st.get("latency_median_ms")
+    return {"compose": compose, "code": res.code, "fell": m.get("fell"),
+            "steps_completed": m.get("steps_completed"), "steps_planned": m.get("steps_planned"),
+            "cp_error_mean_abs_x_mm": m.get("cp_error_mean_abs_x_mm"),
+            "cp_error_mean_abs_y_mm": m.get("cp_error_mean_abs_y_mm"),
+            "zmp_in_support_fraction": m.get("zmp_in_support_fraction"),
+            "rate_hz": st.get("rate_hz"), "latency_us_median": None if lat is None
+            else lat * 1e3, "ticks": st.get("ticks"), "extrapolated": st.get("extrapolated")}
+
+
 def layout_figures(runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Medians over the repeats of one configuration: RTF/rate, command latency, loop-thread
     CPU, unanswered ticks, CPU per process (plus the RTF of every repeat)."""
@@ -261,6 +281,8 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
                 if a and b]
         else:
             out["record_overhead_reason"] = f"recording run failed: {rec['messages']}"
+        say("real-time walk: the whole paper plan, --mode realtime --compose all")
+        out["realtime_walk"] = realtime_walk("all")
     else:
         out["graph_skipped_reason"] = "--no-graph"
     say("quality: run_walk per plan and controller")
@@ -313,6 +335,16 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
             p(_row([key, f(x["rtf"], 2), runs, f(x["rate_hz"], 0), f(x["latency_us_median"], 0),
                     f(x["latency_us_p99"], 0), f(x["loop_cpu_us_per_tick"], 0),
                     f(x["unanswered"], 0)], w))
+        w_ = r.get("realtime_walk")
+        if w_:
+            p()
+            p(f"real-time walk (paper plan, extended, --compose {w_['compose']}): "
+              f"{'fell' if w_['fell'] else 'walked'}, steps {w_['steps_completed']}/"
+              f"{w_['steps_planned']}, mean|ex| {f(w_['cp_error_mean_abs_x_mm'], 2)} mm, "
+              f"mean|ey| {f(w_['cp_error_mean_abs_y_mm'], 2)} mm, ZMP in SP "
+              f"{f(w_['zmp_in_support_fraction'], 3)}, {f(w_['rate_hz'], 0)} Hz, latency "
+              f"{f(w_['latency_us_median'], 0)} us, {w_['extrapolated']} of {w_['ticks']} "
+              "ticks extrapolated")
     p()
     qk = ["plan", "controller", "fell", "steps", "mean|ex|", "mean|ey|", "max|ex|", "max|ey|",
           "ZMP in SP"]
