@@ -92,6 +92,12 @@ class WholeBodyCommand:
     ik_reason: str
 
 
+def _filter_gain(dt: float, tau: float) -> float:
+    """Gain of the first-order filter y += gain (u - y) with time constant ``tau`` [s], updated
+    every ``dt`` [s]."""
+    return dt / (dt + tau)
+
+
 def _angle_mean(a: float, b: float) -> float:
     return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
 
@@ -117,7 +123,7 @@ class WholeBodyStage:
                                         mass=robot.mass, accel_limit=config.accel_limit)
         self._q = np.array(q_full_init, dtype=float)
         self._grounded: dict[str, np.ndarray] | None = None
-        self._zmp_alpha = config.dt / (config.dt + config.zmp_filter_time)
+        self._zmp_alpha = _filter_gain(config.dt, config.zmp_filter_time)
         self._t_prev = -math.inf  # time of the previous update [s]
         self._zmp_filtered = np.zeros(2)
         self._started = False
@@ -211,7 +217,7 @@ class WholeBodyStage:
             self._zmp_filtered = np.array(zp, dtype=float)
             self._started = True
         dt, alpha = (c.dt, self._zmp_alpha) if n == 1 else (
-            n * c.dt, n * c.dt / (n * c.dt + c.zmp_filter_time))
+            n * c.dt, _filter_gain(n * c.dt, c.zmp_filter_time))
         com = state.com.tolist()
         if c.controller == LIP:
             fz = self.mass * self.g

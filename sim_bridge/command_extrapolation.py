@@ -30,3 +30,28 @@ def extrapolated_command(q_last: NDArray[np.float64], tick_last: int,
     if ahead <= 0 or q_prev is None or tick_prev >= tick_last:
         return q_last
     return q_last + (q_last - q_prev) * (ahead / (tick_last - tick_prev))
+
+
+class CommandHistory:
+    """The last two valid joint commands with their ticks, and the setpoint of any tick.
+
+    ``q0`` [rad] is the setpoint before any command (tick -1); ``max_ticks`` is the
+    extrapolation horizon of :func:`extrapolated_command` (0 = hold).
+    """
+
+    def __init__(self, q0: NDArray[np.float64], max_ticks: int) -> None:
+        self.last, self.last_tick = q0, -1
+        self.prev: NDArray[np.float64] | None = None
+        self.prev_tick = -1
+        self.max_ticks = max_ticks
+
+    def push(self, q: NDArray[np.float64], tick: int) -> None:
+        """A valid command for ``tick``; one for the same tick replaces the last one."""
+        if tick > self.last_tick:
+            self.prev, self.prev_tick = self.last, self.last_tick
+        self.last, self.last_tick = q, tick
+
+    def setpoint(self, tick: int) -> NDArray[np.float64]:
+        """The setpoint of ``tick``: the last command, extrapolated if it is older."""
+        return extrapolated_command(self.last, self.last_tick, self.prev, self.prev_tick, tick,
+                                    self.max_ticks)

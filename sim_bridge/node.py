@@ -47,7 +47,7 @@ from cp_walking.params import ParameterError, ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.walking_loop import initial_configuration
-from sim_bridge.command_extrapolation import extrapolated_command
+from sim_bridge.command_extrapolation import CommandHistory
 from sim_bridge.physics import JOINT_NAMES, BipedSim
 from sim_bridge.sensor_frame import read_sensor_frame
 
@@ -103,11 +103,8 @@ class SimBridgeNode(GraphNode):
             raise ParameterError(f"node 'sim_bridge': parameter 'rate' = {p['rate']} Hz does "
                                  f"not match the MJCF timestep {self.sim.timestep} s")
         self.k = 0
-        self.held: np.ndarray | None = None  # the last valid command ...
-        self._held_tick = -1  # ... for this tick (of its label, or of its arrival)
-        self._prev: np.ndarray | None = None  # the valid command before it, and its tick
-        self._prev_tick = -1
-        self._extrapolate = p["command_extrapolation"] if p["mode"] == REALTIME else 0
+        #: the valid commands (ticks of their labels, or of their arrival); None until the plan
+        self.commands: CommandHistory | None = None
         self.answered = False
         self.fallen = False
         self.stats = {"mode": p["mode"], "ticks": 0, "timeouts": 0, "stale": 0, "rejected": 0,
@@ -123,7 +120,9 @@ class SimBridgeNode(GraphNode):
     def on_plan(self, plan: FootstepPlan) -> None:
         q0 = initial_configuration(RobotModel.load(), plan, self.params["initial_com_height"])
         self.sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
-        self.held = q0[7:].copy()
+        # lockstep steps on the tick's own command, or holds it on a timeout: no extrapolation
+        self.commands = CommandHistory(q0[7:].copy(), self.params["command_extrapolation"]
+                                       if self.params["mode"] == REALTIME else 0)
         self.msgs = RawSensorMessages(JOINT_NAMES)
         self.p_clock = self.create_publisher(Clock, CLOCK, SENSOR_PUB_QOS)
         self.p_js = self.create_publisher(JointState, JOINT_STATES, SENSOR_PUB_QOS)
@@ -173,10 +172,8 @@ class SimBridgeNode(GraphNode):
             log.error(f"command for tick {tick} rejected: non-finite value(s) for {bad}; "
                       "holding the last valid command", throttle_duration_sec=1.0)
             return
-        cmd_tick = self.k if tick is None else tick
-        if cmd_tick > self._held_tick:
-            self._prev, self._prev_tick = self.held, self._held_tick
-        self.held, self._held_tick = data[self._cmd_order], cmd_tick
+        assert self.commands is not None
+        self.commands.push(data[self._cmd_order], self.k if tick is None else tick)
 
     # --- one tick ---------------------------------------------------------------------------
     def _publish_tick(self) -> None:
@@ -205,12 +202,9 @@ class SimBridgeNode(GraphNode):
         self.p_gt.publish(GROUND_TRUTH_LAYOUT.pack_raw(gt, self._gt_enc))
 
     def _step(self) -> None:
-        assert self.held is not None
-        q = self.held
-        if self._extrapolate and self._held_tick < self.k:  # real time, command missing
-            q = extrapolated_command(q, self._held_tick, self._prev, self._prev_tick, self.k,
-                                     self._extrapolate)
-            self.stats["extrapolated"] += int(q is not self.held)
+        assert self.commands is not None
+        q = self.commands.setpoint(self.k)
+        self.stats["extrapolated"] += int(q is not self.commands.last)
         self.sim.step(q)
         self.k += 1
         self.stats["ticks"] = self.k
@@ -234,7 +228,7 @@ class SimBridgeNode(GraphNode):
     def run(self) -> None:
         lean = self.lean
         while not self.stop_requested and self.context.ok() and (
-                self.held is None or not self._connected()):
+                self.commands is None or not self._connected()):
             lean.spin_once(50_000_000)
         # every subscriber discovered so far matched (at most MATCH_WAIT_S: an incompatible
         # subscriber never matches and must not block the start)

@@ -132,11 +132,24 @@ def test_extrapolated_command_is_linear_capped_and_holds_without_history() -> No
     assert extrapolated_command(q_last, 10, q_prev, 9, 12, 0) is q_last  # 0 = plain hold
 
 
+def test_command_history_keeps_the_last_two_commands_by_tick() -> None:
+    from sim_bridge.command_extrapolation import CommandHistory
+
+    q0 = np.zeros(2)
+    h = CommandHistory(q0, 20)
+    assert h.setpoint(5) is q0  # no command yet: the initial setpoint, held
+    h.push(np.array([0.0, 1.0]), 9)
+    h.push(np.array([0.1, 0.8]), 10)
+    np.testing.assert_allclose(h.setpoint(12), [0.3, 0.4])
+    h.push(np.array([0.2, 0.8]), 10)  # a second command for tick 10 replaces the first
+    np.testing.assert_allclose(h.setpoint(11), [0.4, 0.6])
+
+
 def test_walk_survives_missed_control_ticks_with_extrapolated_commands() -> None:
     """20 % of the ticks without a control update (the bridge's real-time case): with the
     command extrapolated as the sim bridge does, the paper walk still tracks the CP within the
     paper's bound (holding the command instead falls: test/perf/walk_control_rate.py)."""
-    from sim_bridge.command_extrapolation import extrapolated_command
+    from sim_bridge.command_extrapolation import CommandHistory
     from sim_bridge.physics import BipedSim
     from sim_bridge.sensor_frame import read_sensor_frame
 
@@ -145,7 +158,7 @@ def test_walk_survives_missed_control_ticks_with_extrapolated_commands() -> None
     q0 = st.q_full_init
     sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
     rng = np.random.default_rng(0)
-    last, prev = (q0[7:].copy(), 0), (None, -1)
+    commands = CommandHistory(q0[7:].copy(), 20)
     n = int(round((st.cp.config.walk_start_time + st.whole_body.schedule.end_time + 0.5)
                   / sim.timestep))
     err, updates = [], 0
@@ -154,10 +167,10 @@ def test_walk_survives_missed_control_ticks_with_extrapolated_commands() -> None
         if k < 10 or rng.random() >= 0.2:
             s = st.estimator.update(frame)
             c = st.cp.update(s)
-            last, prev = (st.whole_body.update(s, c).joints, k), last
+            commands.push(st.whole_body.update(s, c).joints, k)
             err.append(abs(float(s.cp[0] - c.xi_d[0])))
             updates += 1
-        sim.step(extrapolated_command(last[0], last[1], prev[0], prev[1], k, 20))
+        sim.step(commands.setpoint(k))
         assert sim.base_pose()[0][2] > 0.45, f"fell at t = {k * 1e-3:.3f} s"
     mean_mm = 1e3 * float(np.mean(err))
     print(f"\n[20 % of the control ticks missed, commands extrapolated] {updates} of {n} "

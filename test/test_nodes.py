@@ -88,6 +88,28 @@ class _Probe:
         self.rclpy.try_shutdown(context=self.ctx)
 
 
+def _controller_side(probe: _Probe) -> tuple[list, list, object]:
+    """What the bridge waits for before it steps: readers of its four sensor topics and of the
+    ground truth, and a command publisher. Returns (joint states, ground truth, publisher)."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from cp_walking.nodes import messages as M
+    from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS
+
+    n = probe.node
+    joint_states: list = []
+    truth: list = []
+    n.create_subscription(JointState, M.JOINT_STATES, joint_states.append, SENSOR_QOS)
+    n.create_subscription(Imu, M.IMU, lambda m: None, SENSOR_QOS)
+    for t in M.WRENCH.values():
+        n.create_subscription(WrenchStamped, t, lambda m: None, SENSOR_QOS)
+    n.create_subscription(Float64MultiArray, M.GROUND_TRUTH, truth.append, GRAPH_QOS)
+    return joint_states, truth, n.create_publisher(Float64MultiArray, M.JOINT_COMMANDS,
+                                                   GRAPH_QOS)
+
+
 def _plan_pub(probe: _Probe):  # noqa: ANN202
     from std_msgs.msg import String
 
@@ -188,30 +210,18 @@ def test_estimator_and_admittance_reject_bad_input_and_keep_running(tmp_path: Pa
 
 def test_bridge_rejects_bad_commands_holds_on_timeout_and_never_emits_nan(
         tmp_path: Path) -> None:
-    from geometry_msgs.msg import WrenchStamped
-    from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64MultiArray
 
     from cp_walking.footsteps import load_plan
     from cp_walking.nodes import messages as M
-    from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS
 
     log, stats = tmp_path / "bridge.log", tmp_path / "stats.json"
     bridge = _start("sim_bridge", log, "-p", "command_timeout:=0.02", "-p",
                     f"stats_file:={stats}")
     probe = _Probe()
     try:
-        n = probe.node
-        plan_pub = _plan_pub(probe)
-        plan_pub.publish(M.plan_to_msg(load_plan(PAPER)))
-        joint_states: list = []
-        truth: list = []
-        n.create_subscription(JointState, M.JOINT_STATES, joint_states.append, SENSOR_QOS)
-        n.create_subscription(Imu, M.IMU, lambda m: None, SENSOR_QOS)
-        for t in M.WRENCH.values():
-            n.create_subscription(WrenchStamped, t, lambda m: None, SENSOR_QOS)
-        n.create_subscription(Float64MultiArray, M.GROUND_TRUTH, truth.append, GRAPH_QOS)
-        cmd_pub = n.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, GRAPH_QOS)
+        _plan_pub(probe).publish(M.plan_to_msg(load_plan(PAPER)))
+        joint_states, truth, cmd_pub = _controller_side(probe)
         answered: set[int] = set()
 
         def answer() -> bool:
@@ -249,13 +259,10 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
     bridge extrapolates the ramp for at most ``command_extrapolation`` ticks, then holds; the
     setpoint never runs away and nothing goes NaN. A command for a future tick is rejected
     (it would otherwise make every later command look stale)."""
-    from geometry_msgs.msg import WrenchStamped
-    from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64MultiArray
 
     from cp_walking.footsteps import load_plan
     from cp_walking.nodes import messages as M
-    from cp_walking.nodes.ros_common import GRAPH_QOS, SENSOR_QOS
 
     log, stats = tmp_path / "bridge.log", tmp_path / "stats.json"
     bridge = _start("sim_bridge", log, "-p", "mode:=realtime", "-p", "max_ticks:=2000",
@@ -263,15 +270,8 @@ def test_realtime_bridge_extrapolates_a_silent_controller_briefly_then_holds(
     probe = _Probe()
     ramp, knee = 2e-4, 3  # rad per tick on left_knee
     try:
-        n = probe.node
         _plan_pub(probe).publish(M.plan_to_msg(load_plan(PAPER)))
-        joint_states: list = []
-        n.create_subscription(JointState, M.JOINT_STATES, joint_states.append, SENSOR_QOS)
-        n.create_subscription(Imu, M.IMU, lambda m: None, SENSOR_QOS)
-        for t in M.WRENCH.values():
-            n.create_subscription(WrenchStamped, t, lambda m: None, SENSOR_QOS)
-        n.create_subscription(Float64MultiArray, M.GROUND_TRUTH, lambda m: None, GRAPH_QOS)
-        cmd_pub = n.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, GRAPH_QOS)
+        joint_states, _, cmd_pub = _controller_side(probe)
         assert probe.spin_until(lambda: bool(joint_states), 30), log.read_text()
         standing = np.array(joint_states[0].position)
         bogus = standing.copy()

@@ -6,7 +6,7 @@ Usage: .venv/bin/python test/perf/walk_control_rate.py [--every 1 2 3] [--skip 0
        [--delay 1 3 5] [--extrapolation 0 20]
 Between control updates the robot holds the last joint command (``--extrapolation 0``) or,
 as the sim bridge in real-time mode, extrapolates the last two for at most that many ticks
-(:func:`sim_bridge.command_extrapolation.extrapolated_command`). Prints, per case, whether
+(:class:`sim_bridge.command_extrapolation.CommandHistory`). Prints, per case, whether
 the walk fell (pelvis below 0.45 m), when, and the mean/max CP error over the ticks that
 ran. Not collected by pytest.
 """
@@ -22,7 +22,7 @@ from cp_walking.footsteps import load_plan
 from cp_walking.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
 from cp_walking.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.walking_loop import build_stages
-from sim_bridge.command_extrapolation import extrapolated_command
+from sim_bridge.command_extrapolation import CommandHistory
 from sim_bridge.physics import BipedSim
 from sim_bridge.sensor_frame import read_sensor_frame
 
@@ -35,7 +35,7 @@ def walk(runs_at: collections.abc.Callable[[int], bool], delay: int = 0,
     q0 = st.q_full_init
     sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
     pending: collections.deque = collections.deque()
-    last, prev = (q0[7:].copy(), 0), (None, -1)  # (command, tick) of the last two updates
+    commands = CommandHistory(q0[7:].copy(), extrapolation)
     n = int(round((st.cp.config.walk_start_time + st.whole_body.schedule.end_time + 0.5)
                   / sim.timestep))
     err = []
@@ -47,9 +47,8 @@ def walk(runs_at: collections.abc.Callable[[int], bool], delay: int = 0,
             pending.append((st.whole_body.update(s, c).joints, k))
             err.append(np.abs(s.cp - c.xi_d))
         if pending and (delay == 0 or len(pending) > delay):
-            last, prev = pending.popleft(), last
-        sim.step(extrapolated_command(last[0], last[1], prev[0], prev[1], k, extrapolation)
-                 if last[1] < k else last[0])
+            commands.push(*pending.popleft())
+        sim.step(commands.setpoint(k))
         if sim.base_pose()[0][2] < 0.45:
             break
     e = np.array(err) * 1e3
