@@ -121,15 +121,20 @@ def core_timing(plan: FootstepPlan, controller: str,
             for k, v in out.items()}
 
 
+def _launch_paper(mode: str, duration: float | None, **kwargs: Any) -> Any:  # noqa: ANN401
+    """``run_launch`` of the paper plan with the extended law, quiet, on the bench's domain
+    (``duration`` None: the whole plan); returns its LaunchResult."""
+    from cp_walking.launch_graph import run_launch
+
+    return run_launch(CONFIG_DIR / "paper_plan.yaml", "extended", mode, duration,
+                      progress=False, domain_id=80 + os.getpid() % 15, **kwargs)
+
+
 def graph_run(mode: str, duration: float, record: str | None = None,
               compose: str = "none", metrics: bool = True) -> dict[str, Any]:
     """One ``run_launch`` of the paper plan; its bridge statistics and CPU per process.
     ``metrics=False``: the launcher observes only the ground truth (``--no-metrics``)."""
-    from cp_walking.launch_graph import run_launch
-
-    res = run_launch(CONFIG_DIR / "paper_plan.yaml", "extended", mode, duration,
-                     record=record, progress=False, domain_id=80 + os.getpid() % 15,
-                     compose=compose, metrics=metrics)
+    res = _launch_paper(mode, duration, record=record, compose=compose, metrics=metrics)
     m = res.metrics or {}
     return {"code": res.code, "message": res.message, "compose": compose,
             "observed": "4 topics" if metrics else "ground truth",
@@ -162,10 +167,7 @@ def config_key(mode: str, compose: str, observe_all: bool, record: bool) -> str:
 def realtime_walk(compose: str = "all") -> dict[str, Any]:
     """The whole paper walk in real-time mode (``compose`` layout, extended law): whether it
     walks, its CP error and the bridge's rate, latency and extrapolated ticks."""
-    from cp_walking.launch_graph import run_launch
-
-    res = run_launch(CONFIG_DIR / "paper_plan.yaml", "extended", "realtime", None,
-                     progress=False, domain_id=80 + os.getpid() % 15, compose=compose)
+    res = _launch_paper("realtime", None, compose=compose)
     m = res.metrics or {}
     st = m.get("sim_bridge", {})
     lat = st.get("latency_median_ms")
