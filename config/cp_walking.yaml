@@ -37,6 +37,7 @@ zmp_admittance_controller:
     swing_height: 0.05            # [m]
     walk_start_time: 0.5          # [s]
     dt: 0.001                     # [s]
+    ik_solver: closed_form        # closed_form | dls
     ik_max_iterations: 4
     ik_tolerance: 0.000001        # [m, rad]
 

@@ -18,7 +18,7 @@ from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.lip import omega as lip_omega
 from cp_walking.params import ParamsConfig, ParamSpec
 from cp_walking.state import CpCommand, EstimatedState, check_state
-from cp_walking.support_polygon import _project, _support_vertices
+from cp_walking.support_polygon import _project_region, _support_region
 from cp_walking.validation import require_positive
 
 LIP = "lip"
@@ -118,13 +118,13 @@ class CpControllerStage:
         support = self.planned_support(state.contact, tp)
         left = state.left_foot.tolist() if support.left else None
         right = state.right_foot.tolist() if support.right else None
-        verts = _support_vertices(None if left is None else (left[0], left[1], left[3]),
-                                  None if right is None else (right[0], right[1], right[3]),
-                                  *self._half_sole)
-        if not verts:  # no foot in contact: nothing to project onto
+        region = _support_region(None if left is None else (left[0], left[1], left[3]),
+                                 None if right is None else (right[0], right[1], right[3]),
+                                 *self._half_sole)
+        if not region.verts:  # no foot in contact: nothing to project onto
             p_p, projected = np.array(p_d), False
         else:
-            res = _project(p_d[0], p_d[1], verts)
+            res = _project_region(p_d[0], p_d[1], region)
             p_p, projected = res.point, res.projected
         return CpCommand(state.t, np.array(xi_d), np.array(xi_target), np.array(p_d), p_p,
                          projected, ref.segment_index(tp))

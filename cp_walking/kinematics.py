@@ -27,7 +27,7 @@ NV = 6 + N_JOINTS
 _SQRT3 = math.sqrt(3.0)
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: a frozen __init__ costs ~1 us more, once per tick
 class IKResult:
     """Outcome of one IK solve.
 
@@ -76,6 +76,34 @@ def rot_z(yaw: float) -> NDArray[np.float64]:
     return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
 
+def _fill_task_errors(model: pin.Model, data: pin.Data, frames: tuple[int, int, int],
+                      targets: tuple[pin.SE3, pin.SE3, pin.SE3], com: NDArray[np.float64],
+                      com_des: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """Task errors (18,) into ``out``: CoM (world), left and right sole (log6 of the local pose
+    error), pelvis orientation (log3); ``frames`` / ``targets``: left sole, right sole, pelvis.
+    ``data`` must hold the forward kinematics of the configuration."""
+    np.subtract(com_des, com, out=out[0:3])
+    out[3:9] = pin.log6(pin.updateFramePlacement(model, data, frames[0]).actInv(targets[0])).np
+    out[9:15] = pin.log6(pin.updateFramePlacement(model, data, frames[1]).actInv(targets[1])).np
+    # the angular part of log6 is log3 of the relative rotation (translation ignored)
+    out[15:18] = pin.log6(pin.updateFramePlacement(model, data, frames[2])
+                          .actInv(targets[2])).angular
+
+
+def pose_residual(robot: RobotModel, data: pin.Data, q: NDArray[np.float64],
+                  com_des: NDArray[np.float64],
+                  targets: tuple[pin.SE3, pin.SE3, pin.SE3]) -> NDArray[np.float64]:
+    """The 18 task errors of :class:`IKResult` ``residual`` at ``q`` (runs the FK in
+    ``data``); ``targets``: left sole, right sole, pelvis placements (pelvis translation
+    unused)."""
+    out = np.zeros(NV)
+    com = pin.centerOfMass(robot.model, data, q, False)
+    _fill_task_errors(robot.model, data, (robot.sole_frame["left"], robot.sole_frame["right"],
+                                          robot.model.getFrameId("pelvis")), targets, com,
+                      com_des, out)
+    return out
+
+
 class WholeBodyIK:
     """Damped least squares whole-body IK with preallocated buffers (1 kHz hot path).
 
@@ -109,6 +137,7 @@ class WholeBodyIK:
         self._pelvis = m.getFrameId("pelvis")
         self._sole_l = robot.sole_frame["left"]
         self._sole_r = robot.sole_frame["right"]
+        self._frames = (self._sole_l, self._sole_r, self._pelvis)
         self._J = np.zeros((NV, NV))
         self._JJt = np.zeros((NV, NV))
         self._JJt_diag = np.einsum("ii->i", self._JJt)  # writable view of the diagonal
@@ -128,12 +157,8 @@ class WholeBodyIK:
 
     def _errors(self, com: NDArray[np.float64], com_des: NDArray[np.float64]) -> None:
         """Fill ``self._e`` (18,) with the task errors; data must hold the FK at q."""
-        m, d, e = self.robot.model, self._data, self._e
-        np.subtract(com_des, com, out=e[0:3])
-        e[3:9] = pin.log6(pin.updateFramePlacement(m, d, self._sole_l).actInv(self._M_l)).np
-        e[9:15] = pin.log6(pin.updateFramePlacement(m, d, self._sole_r).actInv(self._M_r)).np
-        # the angular part of log6 is log3 of the relative rotation (translation ignored)
-        e[15:18] = pin.log6(pin.updateFramePlacement(m, d, self._pelvis).actInv(self._M_p)).angular
+        _fill_task_errors(self.robot.model, self._data, self._frames,
+                          (self._M_l, self._M_r, self._M_p), com, com_des, self._e)
 
     def solve(
         self,

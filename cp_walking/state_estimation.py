@@ -85,42 +85,51 @@ class StateEstimator:
         self.contact.reset(ContactState.DOUBLE)
         self.anchor = "left"
         # anchor sole pose (x, y, z = 0, yaw): the kinematic chain starts here
-        self.anchor_pose = np.array((left_foot[0], left_foot[1], 0.0, left_foot[2]))
+        self.anchor_pose = (float(left_foot[0]), float(left_foot[1]), 0.0, float(left_foot[2]))
         self._q = pin.neutral(robot.model)
-        self._com_prev: np.ndarray | None = None
+        self._com_prev: list[float] | None = None
         self._t_prev = -math.inf  # time of the previous frame [s]
-        self._vel = np.zeros(3)
+        self._vel = [0.0, 0.0, 0.0]
         self._alpha = _lowpass_alpha(config.com_velocity_cutoff, config.dt)
         self._alpha_mb = _lowpass_alpha(config.multibody_cutoff, config.dt)
         self._z_ddot = 0.0
-        self._moments = np.zeros(2)
+        self._moments = [0.0, 0.0]
         # IMU mounting: the base orientation is q_base = q_imu * q_imu_in_base^-1
         frame = robot.model.frames[robot.imu_frame]
-        self._q_base_in_imu = pin.Quaternion(frame.placement.rotation).inverse()
+        inv = pin.Quaternion(frame.placement.rotation).inverse()
+        self._q_base_in_imu = (inv.w, inv.x, inv.y, inv.z)
         self._sole_ids = dict(robot.sole_frame)
         self._sensor_ids = dict(robot.sensor_frame)
         geom = robot.foot
         self._sole_weight = g * (geom.sole_mass if config.compensate_sole_weight else 0.0)
         self._sole_com = np.array(geom.sole_com_in_sensor)
 
-    def _kinematics(self, frame: SensorFrame) -> tuple[np.ndarray, dict, dict, np.ndarray]:
+    def _kinematics(self, frame: SensorFrame) -> tuple[list[float], dict, dict, list[float]]:
         """Forward kinematics with the base at the origin B, oriented by the IMU; the world
-        position of B (``offset``) puts the anchor sole at its known ground pose."""
-        qw, qx, qy, qz = np.asarray(frame.imu_quat, dtype=float).tolist()
-        quat = pin.Quaternion(qw, qx, qy, qz).normalized() * self._q_base_in_imu
+        position of B (``offset``) puts the anchor sole at its known ground pose. Returns the
+        CoM about B, the sole and sensor placements (about B) and ``offset``."""
+        # q_base = normalized(q_imu) * q_imu_in_base^-1 (Hamilton product, plain floats)
+        aw, ax, ay, az = np.asarray(frame.imu_quat, dtype=float).tolist()
+        n = math.sqrt(aw * aw + ax * ax + ay * ay + az * az)
+        aw, ax, ay, az = aw / n, ax / n, ay / n, az / n
+        bw, bx, by, bz = self._q_base_in_imu
         q = self._q
-        q[3:7] = quat.coeffs()  # (x, y, z, w); q[0:3] stays 0: base at the origin
+        q[3:7] = (aw * bx + ax * bw + ay * bz - az * by,  # (x, y, z, w); q[0:3] stays 0
+                  aw * by - ax * bz + ay * bw + az * bx,
+                  aw * bz + ax * by - ay * bx + az * bw,
+                  aw * bw - ax * bx - ay * by - az * bz)
         q[7:] = frame.q
         model, data = self.robot.model, self.data
         # centerOfMass runs the forward kinematics (data.oMi) itself; only the four frames
         # used here are placed
-        com0 = pin.centerOfMass(model, data, q, False).copy()
+        com0 = pin.centerOfMass(model, data, q, False).tolist()
         soles = {s: pin.updateFramePlacement(model, data, self._sole_ids[s]) for s in _SIDES}
         sensors = {s: pin.updateFramePlacement(model, data, self._sensor_ids[s])
                    for s in _SIDES}
         # base position so that the anchor sole sits at its known ground pose
-        offset = self.anchor_pose[:3] - soles[self.anchor].translation
-        return com0, soles, sensors, offset
+        ax, ay, az, _ = self.anchor_pose
+        sx, sy, sz = soles[self.anchor].translation.tolist()
+        return com0, soles, sensors, [ax - sx, ay - sy, az - sz]
 
     def _ground_reaction(self, force: np.ndarray, torque: np.ndarray,
                          sensor: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
@@ -145,7 +154,8 @@ class StateEstimator:
 
         Frames need not come every tick: the CoM velocity and the filters advance by the sim
         time since the previous frame (whole ticks of ``dt``). A frame not later than the
-        previous one raises :class:`EstimationError` and changes nothing."""
+        previous one raises :class:`EstimationError` and changes nothing. The 3-vector algebra
+        is plain float math (1 kHz path); the state's arrays are built once at the end."""
         frame.check()
         t = float(frame.t)
         n = 1 if self._com_prev is None else elapsed_periods(t, self._t_prev, self.config.dt)
@@ -153,58 +163,61 @@ class StateEstimator:
             raise EstimationError(f"sensor frame at t = {t} s is not after the previous one "
                                   f"(t = {self._t_prev} s): repeated or out of order")
         com0, soles, sensors, offset = self._kinematics(frame)
-        com = com0 + offset
+        ox, oy, oz = offset
+        com = [com0[0] + ox, com0[1] + oy, com0[2] + oz]
         feet = {}
         for side in _SIDES:
             if side == self.anchor:  # the anchor foot is where it was put down
-                feet[side] = self.anchor_pose.copy()
+                feet[side] = list(self.anchor_pose)
                 continue
             sole = soles[side]
-            p = (sole.translation + offset).tolist()
-            feet[side] = np.array((p[0], p[1], p[2], _yaw(sole.rotation)))
+            px, py, pz = sole.translation.tolist()
+            feet[side] = [px + ox, py + oy, pz + oz, _yaw(sole.rotation)]
         # foot wrenches in world axes about B, which sits at ``offset`` in the world
         fl, tl = self._ground_reaction(frame.left_force, frame.left_torque, sensors["left"])
         fr, tr = self._ground_reaction(frame.right_force, frame.right_torque, sensors["right"])
         contact = self.contact.update(float(fl[2]), float(fr[2]))
-        zmp = _zmp_unchecked(fl, tl, fr, tr, offset, 0.0, DEFAULT_MIN_FZ_N)
+        zmp = _zmp_unchecked(fl, tl, fr, tr, np.array(offset), 0.0, DEFAULT_MIN_FZ_N)
         # CoM velocity: finite difference + first-order low-pass
         dt = self.config.dt
         a, a_mb = (self._alpha, self._alpha_mb) if n == 1 else (
             _lowpass_alpha(self.config.com_velocity_cutoff, n * dt),
             _lowpass_alpha(self.config.multibody_cutoff, n * dt))
+        vel = self._vel
         if self._com_prev is not None:
-            raw = (com - self._com_prev) / (n * dt)
-            self._vel += a * (raw - self._vel)
+            h = 1.0 / (n * dt)
+            for k in range(3):
+                vel[k] += a * ((com[k] - self._com_prev[k]) * h - vel[k])
         self._com_prev = com
         self._t_prev = t
-        z = float(com[2])
+        z = com[2]
         if z < MIN_COM_HEIGHT:
             raise EstimationError(f"estimated CoM height {z:.3f} m < {MIN_COM_HEIGHT} m: "
                                   "the robot has fallen or the kinematics is inconsistent")
         omega_t = math.sqrt(self.g / z)
-        cp = com[:2] + self._vel[:2] / omega_t
+        cp = (com[0] + vel[0] / omega_t, com[1] + vel[1] / omega_t)
         force = zmp.force
         if zmp.valid:  # paper, section III: z_ddot = F_z/m - g, L_dot from F and the ZMP
             z_ddot_raw = float(force[2]) / self.robot.mass - self.g
             # multibody moment terms of (13): [-L_dot_y, +L_dot_x] (lip.multibody_moment_terms)
-            ldx, ldy, _ = _ldot_unchecked(force, com, zmp.zmp, 0.0)
-            moments_raw = np.array((-ldy, ldx))
+            ldx, ldy, _ = _ldot_unchecked(force.tolist(), com, zmp.zmp.tolist(), 0.0)
             self._z_ddot += a_mb * (z_ddot_raw - self._z_ddot)
-            self._moments += a_mb * (moments_raw - self._moments)
-            z_ddot, moments = self._z_ddot, self._moments.copy()
+            m = self._moments
+            m[0] += a_mb * (-ldy - m[0])
+            m[1] += a_mb * (ldx - m[1])
+            z_ddot, moments = self._z_ddot, m
         else:
-            z_ddot, moments = -self.g, np.zeros(2)
+            z_ddot, moments = -self.g, (0.0, 0.0)
         state = EstimatedState(
-            t=frame.t, com=com, com_vel=self._vel.copy(), cp=cp, omega=omega_t,
-            zmp=zmp.zmp, zmp_valid=zmp.valid, force=force, z_ddot=z_ddot,
-            moment_terms=moments, contact=contact,
-            left_foot=feet["left"], right_foot=feet["right"],
+            t=frame.t, com=np.array(com), com_vel=np.array(vel), cp=np.array(cp),
+            omega=omega_t, zmp=zmp.zmp, zmp_valid=zmp.valid, force=force, z_ddot=z_ddot,
+            moment_terms=np.array(moments), contact=contact,
+            left_foot=np.array(feet["left"]), right_foot=np.array(feet["right"]),
             anchor_left=self.anchor == "left")
-        self._maybe_switch_anchor(contact, feet, soles, offset)
+        self._maybe_switch_anchor(contact, feet)
         return state
 
-    def _maybe_switch_anchor(self, contact: ContactState, feet: dict, soles: dict,
-                             offset: np.ndarray) -> None:
+    def _maybe_switch_anchor(self, contact: ContactState, feet: dict[str, list[float]]) -> None:
         """Move the anchor to the other foot once it alone carries the robot."""
         other = "right" if self.anchor == "left" else "left"
         alone = ContactState.RIGHT if other == "right" else ContactState.LEFT
@@ -212,9 +225,8 @@ class StateEstimator:
             return
         # The new anchor keeps its estimated x, y, yaw and is put flat on the ground: the
         # whole estimate shifts by its estimated height, so shift the velocity history too.
-        dz = float(feet[other][2])
+        x, y, dz, yaw = feet[other]
         if self._com_prev is not None:
             self._com_prev[2] -= dz
         self.anchor = other
-        self.anchor_pose = feet[other].copy()
-        self.anchor_pose[2] = 0.0
+        self.anchor_pose = (x, y, 0.0, yaw)

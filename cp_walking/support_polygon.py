@@ -56,10 +56,6 @@ def _corners(x: float, y: float, yaw: float, half_l: float,
                            (-half_l, -half_w))]
 
 
-def _cross(o: tuple, a: tuple, b: tuple) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
 def convex_hull(points: ArrayLike) -> NDArray[np.float64]:
     """Convex hull (M, 2) in CCW order of ``points`` (N, 2), Andrew's monotone chain.
 
@@ -75,20 +71,24 @@ def convex_hull(points: ArrayLike) -> NDArray[np.float64]:
 
 
 def _hull(points: list) -> list[tuple]:
-    """Andrew's monotone chain on float pairs (see :func:`convex_hull`), CCW vertex tuples."""
+    """Andrew's monotone chain on float pairs (see :func:`convex_hull`), CCW vertex tuples.
+
+    The cross product is written out (no call per point): in double support this runs on
+    the eight sole corners every tick."""
     uniq = sorted(set(map(tuple, points)))
     if len(uniq) < 3:
         return uniq
     lower: list[tuple] = []
-    for p in uniq:
-        while len(lower) >= 2 and _cross(lower[-2], lower[-1], p) <= 0.0:
-            lower.pop()
-        lower.append(p)
     upper: list[tuple] = []
-    for p in reversed(uniq):
-        while len(upper) >= 2 and _cross(upper[-2], upper[-1], p) <= 0.0:
-            upper.pop()
-        upper.append(p)
+    for chain, pts in ((lower, uniq), (upper, uniq[::-1])):
+        for p in pts:
+            px, py = p
+            while len(chain) >= 2:
+                (ox, oy), (ax, ay) = chain[-2], chain[-1]
+                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) > 0.0:
+                    break
+                chain.pop()
+            chain.append(p)
     return lower[:-1] + upper[:-1]
 
 
@@ -241,3 +241,42 @@ def _project(px: float, py: float, verts: list, tol: float = 1e-9) -> Projection
         if d2 <= tol * tol:
             return ProjectionResult(np.array((px, py)), False, 0.0)
     return ProjectionResult(np.array((qx, qy)), True, math.sqrt(d2))
+
+
+class SupportRegion(NamedTuple):
+    """A support polygon prepared for the 1 kHz projection: ``verts`` CCW float pairs and, for a
+    polygon with area, one half-plane per edge ``(nx, ny, c)`` (inward unit normal n, n.a = c
+    for the edge's start a); ``()`` for a point or a segment."""
+
+    verts: tuple[tuple[float, float], ...]
+    half_planes: tuple[tuple[float, float, float], ...]
+
+
+@lru_cache(maxsize=16)
+def _support_region(left: tuple[float, float, float] | None,
+                    right: tuple[float, float, float] | None, half_l: float,
+                    half_w: float) -> SupportRegion:
+    """:func:`_support_vertices` with the edges' half-planes (memoised the same way)."""
+    verts = _support_vertices(left, right, half_l, half_w)
+    planes = []
+    if len(verts) >= 3 and _signed_area2(verts) > _AREA_EPS:  # the hull is CCW
+        ax, ay = verts[-1]
+        for bx, by in verts:
+            ex, ey = bx - ax, by - ay
+            inv = 1.0 / math.hypot(ex, ey)
+            nx, ny = -ey * inv, ex * inv
+            planes.append((nx, ny, nx * ax + ny * ay))
+            ax, ay = bx, by
+    return SupportRegion(verts, tuple(planes))
+
+
+def _project_region(px: float, py: float, region: SupportRegion,
+                    tol: float = 1e-9) -> ProjectionResult:
+    """:func:`_project` on a prepared non-empty region (the same result, fewer operations)."""
+    if not region.half_planes:
+        return _project(px, py, list(region.verts), tol)
+    for nx, ny, c in region.half_planes:
+        if nx * px + ny * py - c < -tol:
+            qx, qy, d2 = _nearest_on_boundary(px, py, region.verts)
+            return ProjectionResult(np.array((qx, qy)), True, math.sqrt(d2))
+    return ProjectionResult(np.array((px, py)), False, 0.0)

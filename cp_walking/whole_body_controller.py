@@ -22,6 +22,7 @@ from cp_walking.cp_controller import EXTENDED, LIP
 from cp_walking.footsteps import FootstepPlan
 from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.kinematics import WholeBodyIK
+from cp_walking.leg_ik import ClosedFormIK
 from cp_walking.params import ParamsConfig, ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import elapsed_periods
@@ -29,6 +30,8 @@ from cp_walking.state import CpCommand, EstimatedState, check_state
 from cp_walking.swing import _swing_pose
 from cp_walking.validation import require_finite, require_positive
 from cp_walking.zmp_admittance import ZmpAdmittance
+
+CLOSED_FORM, DLS = "closed_form", "dls"
 
 WHOLE_BODY_PARAMS = (
     ParamSpec("controller", "str", "model of the ZMP controller's feedforward: 'lip' "
@@ -54,6 +57,9 @@ WHOLE_BODY_PARAMS = (
     ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
               minimum=0.0, maximum=60.0),
     ParamSpec("dt", "float", "control period [s]", minimum=1e-5, maximum=0.1),
+    ParamSpec("ik_solver", "str", "whole-body IK: 'closed_form' (analytic legs, pelvis placed "
+              "for the CoM; this biped's leg layout) or 'dls' (damped least squares on "
+              "pinocchio Jacobians, any model)", choices=(CLOSED_FORM, DLS)),
     ParamSpec("ik_max_iterations", "int", "IK iterations per tick", minimum=1, maximum=100),
     ParamSpec("ik_tolerance", "float", "IK convergence tolerance [m, rad]", minimum=1e-10,
               maximum=1e-3),
@@ -75,6 +81,7 @@ class WholeBodyConfig(ParamsConfig):
     swing_height: float
     walk_start_time: float
     dt: float
+    ik_solver: str
     ik_max_iterations: int
     ik_tolerance: float
 
@@ -117,15 +124,19 @@ class WholeBodyStage:
         # A loose IK tolerance makes the commands jitter by the tolerance from tick to tick,
         # which the stiff servos turn into vibration (measured: 1e-4 rad gave 13 mm of lateral
         # ZMP noise standing still, 1e-6 rad none).
-        self.ik = WholeBodyIK(robot, max_iterations=config.ik_max_iterations,
-                              tol_pos=config.ik_tolerance, tol_rot=config.ik_tolerance)
+        self.ik: WholeBodyIK | ClosedFormIK = (
+            ClosedFormIK(robot, max_iterations=config.ik_max_iterations,
+                         tol_pos=config.ik_tolerance)
+            if config.ik_solver == CLOSED_FORM else
+            WholeBodyIK(robot, max_iterations=config.ik_max_iterations,
+                        tol_pos=config.ik_tolerance, tol_rot=config.ik_tolerance))
         self.admittance = ZmpAdmittance(config.k_f, config.dt, config.feedforward_gain,
                                         mass=robot.mass, accel_limit=config.accel_limit)
         self._q = np.array(q_full_init, dtype=float)
         self._grounded: dict[str, np.ndarray] | None = None
         self._zmp_alpha = _filter_gain(config.dt, config.zmp_filter_time)
         self._t_prev = -math.inf  # time of the previous update [s]
-        self._zmp_filtered = np.zeros(2)
+        self._zmp_filtered = [0.0, 0.0]
         self._started = False
         self._lift: dict[int, tuple[float, np.ndarray]] = {}
         self._landed: set[int] = set()
@@ -214,7 +225,7 @@ class WholeBodyStage:
         self._t_prev = state.t
         if not self._started:
             self.admittance.reset(state.com[:2], (0.0, 0.0))
-            self._zmp_filtered = np.array(zp, dtype=float)
+            self._zmp_filtered = zp.tolist()
             self._started = True
         dt, alpha = (c.dt, self._zmp_alpha) if n == 1 else (
             n * c.dt, _filter_gain(n * c.dt, c.zmp_filter_time))
@@ -230,8 +241,11 @@ class WholeBodyStage:
             if not z > 0.0:
                 require_positive("com_height", z)
         # first-order filter of the projected ZMP (see ``zmp_filter_time``)
-        self._zmp_filtered += alpha * (zp - self._zmp_filtered)
-        pdx, pdy = self._zmp_filtered.tolist()
+        zx, zy = zp.tolist()
+        pdx, pdy = self._zmp_filtered
+        pdx += alpha * (zx - pdx)
+        pdy += alpha * (zy - pdy)
+        self._zmp_filtered = [pdx, pdy]
         px, py = state.zmp.tolist()
         adm = self.admittance
         holding = adm._step(px, py, pdx, pdy, com[0], com[1], z, fz, mx, my, state.zmp_valid,

@@ -13,6 +13,7 @@ SE3 action, which equals :func:`ground_reaction_wrench` (tested).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,7 @@ class InsufficientNormalForceError(ValueError):
     """The vertical force is too small for a centre of pressure to exist (no contact)."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)  # not frozen: a frozen __init__ costs ~1 us more, once per tick
 class ZmpEstimate:
     """ZMP estimate of the whole robot from the foot wrenches.
 
@@ -243,13 +244,13 @@ def angular_momentum_rate(
     if p.shape != (2,):
         raise ValueError(f"zmp must have shape (2,), got {p.shape}")
     pz = require_finite_scalar("plane_z", plane_z)
-    return np.array(_ldot_unchecked(f, c, p, pz))
+    return np.array(_ldot_unchecked(f.tolist(), c.tolist(), p.tolist(), pz))
 
 
-def _ldot_unchecked(f: NDArray, c: NDArray, p: NDArray,
+def _ldot_unchecked(f: Sequence[float], c: Sequence[float], p: Sequence[float],
                     plane_z: float) -> tuple[float, float, float]:
-    """:func:`angular_momentum_rate` on validated arrays, as a float triple (fast path)."""
-    cx, cy, cz = c.tolist()
-    rx, ry, rz = float(p[0]) - cx, float(p[1]) - cy, plane_z - cz
-    fx, fy, fz = f.tolist()
+    """:func:`angular_momentum_rate` on validated float sequences (lists: fast path)."""
+    cx, cy, cz = c
+    rx, ry, rz = p[0] - cx, p[1] - cy, plane_z - cz
+    fx, fy, fz = f
     return ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx

@@ -191,3 +191,26 @@ def test_empty_polygon_and_non_finite():
         support_polygon(ContactState.LEFT, (0.0, np.nan, 0.0), (0, 0, 0), LENGTH, WIDTH)
     with pytest.raises(NonFiniteInputError, match="points"):
         convex_hull([[0.0, 0.0], [np.inf, 1.0]])
+
+
+def test_prepared_region_projects_like_the_polygon():
+    """The 1 kHz path (_support_region + _project_region, the CP controller's) gives the same
+    projection as project_onto_polygon on random feet, points and degenerate polygons."""
+    from cp_walking.support_polygon import _project, _project_region, _support_region
+
+    rng = np.random.default_rng(11)
+    seen = set()
+    for _ in range(300):
+        left = tuple(rng.uniform((-0.2, 0.0, -0.5), (0.2, 0.3, 0.5)).tolist())
+        right = tuple(rng.uniform((-0.2, -0.3, -0.5), (0.2, 0.0, 0.5)).tolist())
+        feet = [(left, right), (left, None), (None, right)][int(rng.integers(3))]
+        half = (0.09, 0.04) if rng.random() < 0.8 else (0.0, 0.04)  # 20 %: segments
+        region = _support_region(*feet, *half)
+        p = rng.uniform(-0.4, 0.4, 2).tolist()
+        got = _project_region(p[0], p[1], region)
+        want = _project(p[0], p[1], list(region.verts))
+        assert got.projected == want.projected
+        np.testing.assert_allclose(got.point, want.point, atol=1e-12)
+        assert got.distance == pytest.approx(want.distance, abs=1e-12)
+        seen.add((got.projected, bool(region.half_planes)))
+    assert seen == {(True, True), (False, True), (True, False)}  # inside, outside, segments
