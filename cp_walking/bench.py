@@ -150,6 +150,7 @@ GRAPH_CONFIGS: tuple[tuple[str, str, bool, bool], ...] = (
     ("lockstep", "none", True, True),
     ("lockstep", "controllers", True, False),
     ("lockstep", "all", True, False),
+    ("lockstep", "all", True, True),
     ("lockstep", "none", False, False),
     ("lockstep", "all", False, False),
     ("realtime", "none", True, False),
@@ -276,13 +277,16 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
         out["realtime_jitter_us_p99"] = rt["jitter_us_p99"]
         out["realtime_unanswered_ticks"] = rt["unanswered"]
         out["realtime_overruns"] = rt["overruns"]
-        if all(c == 0 for c in rec["codes"]) and rec["rtf"] and ls["rtf"]:
-            out["record_overhead_fraction"] = 1.0 - rec["rtf"] / ls["rtf"]
-            out["record_overhead_per_repeat"] = [
-                1.0 - a / b for a, b in zip(rec["rtf_runs"], ls["rtf_runs"], strict=True)
-                if a and b]
-        else:
-            out["record_overhead_reason"] = f"recording run failed: {rec['messages']}"
+        for suffix, base, recorded in (("", ls, rec),
+                                       ("_composed", g["lockstep/all"], g["lockstep/all/record"])):
+            if all(c == 0 for c in recorded["codes"]) and recorded["rtf"] and base["rtf"]:
+                out[f"record_overhead_fraction{suffix}"] = 1.0 - recorded["rtf"] / base["rtf"]
+                out[f"record_overhead_per_repeat{suffix}"] = [
+                    1.0 - a / b for a, b in zip(recorded["rtf_runs"], base["rtf_runs"],
+                                                strict=True) if a and b]
+            else:
+                out[f"record_overhead_reason{suffix}"] = (f"recording run failed: "
+                                                          f"{recorded['messages']}")
         say("real-time walk: the whole paper plan, --mode realtime --compose all")
         out["realtime_walk"] = realtime_walk("all")
     else:
@@ -316,11 +320,13 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
     keys = ("core_tick_us_median", "core_tick_us_p99", "inprocess_rtf", "graph_lockstep_rtf",
             "graph_lockstep_latency_us_median", "graph_lockstep_per_hop_us", "realtime_rate_hz",
             "realtime_jitter_us_p99", "realtime_latency_us_median", "realtime_latency_us_p99",
-            "realtime_unanswered_ticks", "realtime_overruns", "record_overhead_fraction")
+            "realtime_unanswered_ticks", "realtime_overruns", "record_overhead_fraction",
+            "record_overhead_fraction_composed")
     for k in keys:
         p(f"{k:34s} {f(r.get(k), 3)}")
-    if r.get("record_overhead_reason"):
-        p(f"{'':34s} ({r['record_overhead_reason']})")
+    for suffix in ("", "_composed"):
+        if r.get(f"record_overhead_reason{suffix}"):
+            p(f"{'':34s} ({r[f'record_overhead_reason{suffix}']})")
     if "graph" in r:
         g = r["graph"]
         for key in ("lockstep/none", "realtime/none"):

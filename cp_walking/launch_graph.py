@@ -317,14 +317,19 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             "plan": Path(plan_path).read_text(), "plan_file": str(plan_path),
             "controller": controller, "walk_start_time": walk_start, "mode": mode,
             "ticks": n, "params": params_file.read_text()})
-        overrides["sim_bridge"]["min_observers"] = "2"  # the launcher and the recorder
+        if "sim_bridge" in layout.get("container", ()):  # record inside the container
+            rec.host = "container"
+            layout = {**layout, "container": ("recorder", *layout["container"])}
+            overrides["recorder"] = {**rec.node_params(), "writer": "process"}
+        else:
+            overrides["sim_bridge"]["min_observers"] = "2"  # the launcher and the recorder
     obs = _Observer(domain_id, n, metrics)
     result = LaunchResult(0)
     cpu0: dict[str, tuple[int, float]] = {}
     t_start = time.monotonic()
     try:
         with ProcessGroup(env=env) as rec_group, ProcessGroup(env=env) as group:
-            if rec is not None:
+            if rec is not None and rec.host == "recorder":
                 rec.start(rec_group, obs.node)
                 say(f"recorder started, recording to {record}")
             for name in NODES:
@@ -383,7 +388,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                    for nm, p in group.procs.items() if nm in cpu0 and now > cpu0[nm][1]}
             if rec is not None and not result.code and not rec.settle(group):
                 say("warning: the recorder still lacks messages after 5 s; stopping anyway")
-            result.exits = group.shutdown()
+            # a contained recorder drains and closes its bag before the container exits
+            result.exits = group.shutdown(timeout=5.0 if rec is None else 10.0)
             if rec is not None:
                 result.exits += rec_group.shutdown(timeout=10.0)
     except RuntimeError as exc:  # the recorder did not start
@@ -415,7 +421,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
               "sim_bridge": stats,
               "real_time_factor": stats.get("real_time_factor", float("nan"))})
     if rec is not None:
-        m["recording"] = rec.finish(list(layout))
+        m["recording"] = rec.finish(list(layout), result.exits)
     result.metrics = m
     result.code = 1 if m["fell"] else 0
     if rec is not None:

@@ -234,11 +234,19 @@ def test_recorder_resubscribes_volatile_for_a_volatile_publisher(tmp_path: Path)
 
 
 def test_recording_a_composed_graph_loses_nothing(tmp_path: Path) -> None:
-    """--compose all: the container starts slower and the recorder matches its writers (and
-    the planner's) later; the transient-local histories must still hand over every sample."""
+    """--compose all: the recorder runs in the container and taps its publishers; the
+    planner's topic (another process) comes over DDS, transient local, not conflated by the
+    shared loop. Every sample is in the bag, and the bag decodes as the per-node one does."""
     res = run_launch(CONFIG_DIR / "paper_plan.yaml", duration=1.0, record=str(tmp_path / "b"),
                      progress=False, domain_id=1 + (os.getpid() + 53) % 100, compose="all")
     assert res.code == 0, res.message
     rec = res.metrics["recording"]
+    assert rec["recorder_host"] == "container" and rec["recorder_exit_code"] == 0
     assert rec["lost_total"] == 0, {t: c for t, c in rec["topics"].items() if c["lost"]}
     assert rec["topics"]["/joint_states"]["recorded"] == 1000
+    assert rec["topics"]["/cp_walking/footstep_plan"]["recorded"] >= 1
+    assert open_bag(tmp_path / "b").closed
+    metrics, _, run, _ = report(tmp_path / "b")  # the bag tells the same walk as the live run
+    assert run.n == 1000
+    diff = [k for k in METRIC_KEYS if not _same(metrics[k], res.metrics[k])]
+    assert not diff, {k: (metrics[k], res.metrics[k]) for k in diff}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cp_walking.bags.recorder_node import RECORDER_PARAMS
 from cp_walking.cp_controller import CP_CONTROLLER_PARAMS
 from cp_walking.nodes import messages
 from cp_walking.nodes.footstep_planner_node import FOOTSTEP_PLANNER_PARAMS
@@ -25,7 +26,8 @@ def test_every_parameter_is_in_its_node_table() -> None:
                         ("state_estimator", STATE_ESTIMATOR_PARAMS),
                         ("cp_controller", CP_CONTROLLER_PARAMS),
                         ("zmp_admittance_controller", WHOLE_BODY_PARAMS),
-                        ("sim_bridge", SIM_BRIDGE_PARAMS)):
+                        ("sim_bridge", SIM_BRIDGE_PARAMS),
+                        ("recorder", RECORDER_PARAMS)):
         table = _section(node)
         for spec in specs:
             assert f"| `{spec.name}` |" in table, f"{node}.{spec.name} missing from README"

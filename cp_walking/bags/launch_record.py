@@ -1,13 +1,17 @@
-"""``cp-walking launch --record BAG_DIR``: the recorder as a sixth process, plus the count check.
+"""``cp-walking launch --record BAG_DIR``: the recorder as a sixth process (or inside the
+container of ``--compose all``), plus the count check.
 
-The recorder starts first, in its own process group, and the graph nodes only once the
-launcher sees the recorder's subscriptions on every graph topic; the sim bridge then waits for
-two ground-truth observers (launcher + recorder) and for every subscriber it discovered to be
-matched before tick 0. After the last tick, the launcher waits until the recorder received
-everything published so far (live counts), then stops the graph, then the recorder, which
-drains DDS and closes the bag. Each graph node runs under
-:mod:`cp_walking.bags.pubcount`, so the published count per topic is known exactly and
-compared with the recorded one (``lost`` must be 0).
+Inside the container (``host`` = "container") the recorder taps the container's publishers
+(:meth:`cp_walking.bags.recorder_node.RecorderNode.tap_publishers`) and subscribes to the
+planner's topic; the bridge then needs no second observer and there is no recorder process to
+wait for. Otherwise: the recorder starts first, in its own process group, and the graph nodes
+only once the launcher sees the recorder's subscriptions on every graph topic; the sim bridge
+then waits for two ground-truth observers (launcher + recorder) and for every subscriber it
+discovered to be matched before tick 0. In both cases, after the last tick the launcher waits
+until the recorder received everything published so far (live counts), then stops the graph
+(and the recorder process), and the recorder drains DDS and closes the bag. Each graph process
+runs under :mod:`cp_walking.bags.pubcount`, so the published count per topic is known exactly
+and compared with the recorded one (``lost`` must be 0).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from pathlib import Path
 
 from cp_walking.bags.topics import GRAPH_TOPICS
 from cp_walking.bags.writer import BagExistsError
-from cp_walking.launcher import ProcessGroup, node_command
+from cp_walking.launcher import Exited, ProcessGroup, node_command
 
 
 def recorder_executable() -> list[str]:
@@ -46,6 +50,8 @@ class LaunchRecording:
     overwrite: bool = False
     run_info: dict = field(default_factory=dict)
     group: ProcessGroup | None = None
+    #: the process that runs the recorder: its own ("recorder") or the graph's "container"
+    host: str = "recorder"
 
     @property
     def stats_file(self) -> Path:
@@ -59,18 +65,22 @@ class LaunchRecording:
         return [sys.executable, "-m", "cp_walking.bags.pubcount", str(self.counts_file(node)),
                 module]
 
+    def node_params(self) -> dict[str, str]:
+        """The recorder node's parameters (``-p`` values) for this recording."""
+        info_file = self.tmp / "run_info.json"
+        info_file.write_text(json.dumps(self.run_info))
+        return {"output": str(self.bag_dir), "overwrite": str(self.overwrite).lower(),
+                "topics": "[" + ",".join(f"'{t}'" for t in GRAPH_TOPICS) + "]",
+                "stats_file": str(self.stats_file),
+                "progress_file": str(self.tmp / "recorder_progress.json"),
+                "run_info": f"file:{info_file}"}
+
     def start(self, group: ProcessGroup, graph_node: object, timeout: float = 30.0) -> None:
         """Start the recorder in ``group``; return once ``graph_node`` (an rclpy node) sees
         its subscriptions on every graph topic. RuntimeError on timeout or early exit."""
         self.group = group
-        info_file = self.tmp / "run_info.json"
-        info_file.write_text(json.dumps(self.run_info))
-        params = {"output": str(self.bag_dir), "overwrite": str(self.overwrite).lower(),
-                  "topics": "[" + ",".join(f"'{t}'" for t in GRAPH_TOPICS) + "]",
-                  "stats_file": str(self.stats_file),
-                  "progress_file": str(self.tmp / "recorder_progress.json"),
-                  "run_info": f"file:{info_file}"}
-        proc = group.start("recorder", node_command(recorder_executable(), None, params))
+        proc = group.start("recorder", node_command(recorder_executable(), None,
+                                                    self.node_params()))
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if proc.poll() is not None:
@@ -118,8 +128,9 @@ class LaunchRecording:
             time.sleep(0.05)
         return False
 
-    def finish(self, nodes: list[str]) -> dict:
-        """After both groups shut down: recorded vs published per topic (+ totals, error)."""
+    def finish(self, nodes: list[str], exits: list[Exited]) -> dict:
+        """After both groups shut down (``exits``: theirs): recorded vs published per topic
+        (+ totals, error, the exit code of the recorder's host process)."""
         stats = json.loads(self.stats_file.read_text()) if self.stats_file.exists() else {}
         published: dict[str, int] = {}
         for node in nodes:
@@ -127,14 +138,11 @@ class LaunchRecording:
             for topic, n in (json.loads(f.read_text()) if f.exists() else {}).items():
                 published[topic] = published.get(topic, 0) + n
         recorded = stats.get("recorded", {})
-        rec_code = None
-        if self.group is not None:
-            exits = {e.name: e.returncode for e in self.group.poll()}
-            rec_code = exits.get("recorder")
+        rec_code = {e.name: e.returncode for e in exits}.get(self.host)
         per_topic = {t: {"published": published.get(t, 0), "recorded": recorded.get(t, 0),
                          "lost": published.get(t, 0) - recorded.get(t, 0)}
                      for t in GRAPH_TOPICS}
-        return {"bag": str(self.bag_dir), "topics": per_topic,
+        return {"bag": str(self.bag_dir), "recorder_host": self.host, "topics": per_topic,
                 "published_total": sum(v["published"] for v in per_topic.values()),
                 "recorded_total": sum(v["recorded"] for v in per_topic.values()),
                 "lost_total": sum(v["lost"] for v in per_topic.values()),

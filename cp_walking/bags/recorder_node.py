@@ -21,10 +21,15 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
+from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.subscription import Subscription
 
 from cp_walking.bags.topics import (
@@ -36,6 +41,7 @@ from cp_walking.bags.topics import (
     schema_of,
 )
 from cp_walking.bags.writer import BagExistsError, BagWriter, ThreadedBagWriter
+from cp_walking.bags.writer_process import ProcessBagWriter
 from cp_walking.nodes.ros_common import LeanLoop, LoopNode, declare_parameters, run_node
 from cp_walking.params import ParameterError, ParamSpec
 
@@ -50,6 +56,9 @@ RECORDER_PARAMS = (
               "a SIGKILL can lose", default=0.5, minimum=0.01, maximum=60.0),
     ParamSpec("compression", "str", "chunk compression", default="none",
               choices=("none", "zstd", "lz4")),
+    ParamSpec("writer", "str", "where the bag is written: 'thread' (a thread of this process) "
+              "or 'process' (a child process: no GIL shared with the nodes of a container; "
+              "the launcher's choice there)", default="thread", choices=("thread", "process")),
     ParamSpec("qos_depth", "int", "KEEP_LAST depth of every subscription", default=1000, minimum=1,
               maximum=100000),
     ParamSpec("discovery_period", "float", "topic discovery period [s]", default=0.5, minimum=0.05,
@@ -74,7 +83,13 @@ def _qos(depth: int, transient: bool, reliable: bool = True) -> QoSProfile:
 
 
 class RecorderNode(LoopNode):
-    """Raw subscriptions feeding a :class:`ThreadedBagWriter`."""
+    """Raw subscriptions feeding a :class:`ThreadedBagWriter`; in a container, also taps of the
+    co-located nodes' publishers (:meth:`tap_publishers`)."""
+
+    #: in a container: never paces the shared loop, and every queued message of its
+    #: subscriptions is taken (no conflation: a recorder keeps every sample)
+    drives_loop = False
+    conflatable = False
 
     def __init__(self) -> None:
         super().__init__("recorder")
@@ -89,19 +104,28 @@ class RecorderNode(LoopNode):
                 raise ValueError("not a JSON object")
         except (ValueError, OSError) as exc:
             raise ParameterError(f"node 'recorder': parameter 'run_info': {exc}") from None
+        self.error: str | None = None
         try:
-            writer = BagWriter(p["output"], overwrite=p["overwrite"],
-                               chunk_size=p["chunk_size"], compression=p["compression"],
-                               run_info=run_info)
+            if p["writer"] == "process":
+                self.bag: ThreadedBagWriter | ProcessBagWriter = ProcessBagWriter(
+                    p["output"], overwrite=p["overwrite"], chunk_size=p["chunk_size"],
+                    compression=p["compression"], run_info=run_info,
+                    flush_period=p["flush_period"], on_error=self._on_write_error)
+            else:
+                self.bag = ThreadedBagWriter(
+                    BagWriter(p["output"], overwrite=p["overwrite"],
+                              chunk_size=p["chunk_size"], compression=p["compression"],
+                              run_info=run_info), p["flush_period"], self._on_write_error)
         except (BagExistsError, OSError) as exc:
             raise ParameterError(f"node 'recorder': {exc}") from None
-        self.error: str | None = None
-        self.bag = ThreadedBagWriter(writer, p["flush_period"], self._on_write_error)
         self.subscribed: dict[str, int] = {}
         self.received: dict[str, int] = {}
         self._subs: dict[str, Subscription] = {}
         self._types: dict[str, str] = {}
         self.lean = LeanLoop(self, timeout_sec=0.05)
+        self.tapped: set[str] = set()
+        self._next_discovery = 0.0
+        self._progress_done: threading.Event | None = None
         for topic in self.wanted:  # known types: subscribe now, before the graph starts
             if topic in GRAPH_TOPICS:
                 self._subscribe(topic, GRAPH_TOPICS[topic], topic in TRANSIENT_TOPICS, True)
@@ -137,6 +161,54 @@ class RecorderNode(LoopNode):
             cls, topic, cb, _qos(self.params["qos_depth"], transient, reliable), raw=True)
         self.lean.rebuild()
 
+    def tap_publishers(self, node: Node) -> None:
+        """Record what ``node`` (in this process) publishes on the recorded topics at the
+        publish call itself: the CDR bytes it hands to ``publish`` (or the serialized message)
+        go to the bag with the publish time, no DDS hop, no take. Covers its existing
+        publishers and every one it creates later (the graph nodes create theirs when the
+        plan arrives). A tapped topic's own subscription is dropped (no sample twice)."""
+        for pub in list(node.publishers):
+            self._tap(pub)
+        create = node.create_publisher
+
+        def create_publisher(*args: Any, **kwargs: Any) -> Publisher:
+            pub = create(*args, **kwargs)
+            self._tap(pub)
+            return pub
+
+        node.create_publisher = create_publisher  # type: ignore[method-assign]
+
+    def _tap(self, pub: Publisher) -> None:
+        topic = pub.topic_name
+        if (self.wanted and topic not in self.wanted) or (not self.wanted
+                                                          and topic in HIDDEN_TOPICS):
+            return
+        cls = pub.msg_type
+        msgtype = GRAPH_TOPICS.get(topic, f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}")
+        try:
+            schema_of(msgtype)
+        except UnknownTypeError as exc:
+            self.get_logger().error(f"{topic} not recorded: {exc}")
+            return
+        sub = self._subs.pop(topic, None)
+        if sub is not None:
+            self.destroy_subscription(sub)
+            self.lean.rebuild()
+        cid = self.subscribed.get(topic, -1)
+        if cid < 0:
+            cid = self.bag.add_topic(topic, msgtype)
+            self.subscribed[topic] = cid
+            self.received.setdefault(topic, 0)
+        self.tapped.add(topic)
+        put, now, received, publish = self.bag.put, time.time_ns, self.received, pub.publish
+
+        def tapped_publish(msg: Any) -> None:
+            publish(msg)
+            put(cid, now(), msg if isinstance(msg, bytes) else serialize_message(msg))
+            received[topic] += 1
+
+        pub.publish = tapped_publish  # type: ignore[method-assign]
+
     def _adapt_durability(self, topic: str, pubs: list) -> None:
         """A transient-local subscription never matches a volatile publisher: once one
         appears on ``topic``, resubscribe volatile (same bag channel) and say so."""
@@ -155,6 +227,8 @@ class RecorderNode(LoopNode):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
+            if topic in self.tapped:
+                continue
             if self.subscribed.get(topic, -1) >= 0:
                 self._adapt_durability(topic, self.get_publishers_info_by_topic(topic))
                 continue
@@ -188,10 +262,38 @@ class RecorderNode(LoopNode):
                 self._discover()
                 next_discovery = now + period
             if progress and now >= next_progress:
-                tmp = Path(progress + ".tmp")
-                tmp.write_text(json.dumps(self.received))
-                tmp.replace(progress)
+                _write_progress(progress, self.received)
                 next_progress = now + 0.2
+        self._drain()
+        self._close()
+
+    # --- in a container (cp_walking.nodes.container): the loop is shared, not ours ---------
+    def on_idle(self) -> None:
+        """Shared-loop idle hook: topic discovery every ``discovery_period``."""
+        now = time.monotonic()
+        if now >= self._next_discovery:
+            self._discover()
+            self._next_discovery = now + self.params["discovery_period"]
+
+    def start_progress(self) -> None:
+        """Rewrite ``progress_file`` every 0.2 s from a thread (the shared loop is paced by
+        another node); stopped by :meth:`finish`."""
+        path = self.params["progress_file"]
+        if not path or self._progress_done is not None:
+            return
+        done = self._progress_done = threading.Event()
+
+        def write() -> None:
+            while not done.wait(0.2):
+                _write_progress(path, self.received)
+
+        threading.Thread(target=write, name="recorder-progress", daemon=True).start()
+
+    def finish(self) -> None:
+        """End of a container run: drain the subscriptions, close the bag, write the stats
+        (SystemExit(1) on a write error, as the standalone recorder)."""
+        if self._progress_done is not None:
+            self._progress_done.set()
         self._drain()
         self._close()
 
@@ -210,7 +312,7 @@ class RecorderNode(LoopNode):
             counts = {t.topic: t.count for t in self.bag.close() if t.topic}
         except OSError as exc:
             self.error = self.error or str(exc)
-            counts = {t.topic: t.count for t in self.bag.writer.topics if t.topic}
+            counts = {t.topic: t.count for t in self.bag.topics if t.topic}
         stats = {"output": self.params["output"], "recorded": counts,
                  "received": dict(self.received), "dropped": self.bag.dropped,
                  "max_backlog": self.bag.max_backlog, "error": self.error}
@@ -221,6 +323,13 @@ class RecorderNode(LoopNode):
             print(f"[recorder] ERROR: {self.error}", file=sys.stderr, flush=True)
             raise SystemExit(1)
         log.info(f"bag closed: {sum(counts.values())} messages on {len(counts)} topics")
+
+
+def _write_progress(path: str, received: dict[str, int]) -> None:
+    """The per-topic received counts as JSON into ``path``, atomically."""
+    tmp = Path(path + ".tmp")
+    tmp.write_text(json.dumps(dict(received)))
+    tmp.replace(path)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -282,6 +282,11 @@ class ThreadedBagWriter:
         self._thread = threading.Thread(target=self._run, name="bag_writer", daemon=True)
         self._thread.start()
 
+    @property
+    def topics(self) -> list[TopicCount]:
+        """Per-channel counts of what is safely in the file."""
+        return self.writer.topics
+
     def add_topic(self, topic: str, msgtype: str, qos: str = "") -> int:
         """Register a channel (thread-safe)."""
         with self._lock:

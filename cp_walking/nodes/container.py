@@ -12,7 +12,11 @@ context switch (a hop costs about 6 us instead of 65-120 us between processes, s
 ``test/perf/bench_hop_floor.py``). With ``sim_bridge`` among the nodes its lockstep or
 real-time loop paces the container and serves the others from inside its waits.
 
-Containable: the four per-tick nodes below. The footstep planner (a timer) runs on its own.
+Containable: the four per-tick nodes below and the ``recorder``. The footstep planner (a
+timer) runs on its own. A contained recorder taps the other nodes' publishers (it records the
+bytes each ``publish`` call hands over, at that call; no DDS hop, no take, see
+:meth:`~cp_walking.bags.recorder_node.RecorderNode.tap_publishers`) and subscribes only to the
+topics published outside the container; it closes its bag when the container stops.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ CONTAINABLE: dict[str, tuple[str, str]] = {
     "cp_controller": ("cp_walking.nodes.cp_controller_node", "CpControllerNode"),
     "zmp_admittance_controller": ("cp_walking.nodes.zmp_admittance_node", "ZmpAdmittanceNode"),
     "sim_bridge": ("sim_bridge.node", "SimBridgeNode"),
+    "recorder": ("cp_walking.bags.recorder_node", "RecorderNode"),
 }
 
 USAGE = ("usage: container NODE [NODE ...] [--ros-args ...]; NODE in "
@@ -64,13 +69,22 @@ def share_loop(nodes: list[GraphNode]) -> LeanLoop:
 
 
 def run_container(nodes: list[GraphNode]) -> None:
-    """Run ``nodes`` on a shared loop, paced by the node that drives (the bridge) if any."""
+    """Run ``nodes`` on a shared loop, paced by the node that drives (the bridge) if any; a
+    contained recorder taps the others' publishers and closes its bag at the end."""
     loop = share_loop(nodes)
+    recorders = [n for n in nodes if hasattr(n, "tap_publishers")]
+    for rec in recorders:
+        for n in nodes:
+            if n is not rec:
+                rec.tap_publishers(n)
+        rec.start_progress()
     driver = next((n for n in nodes if n.drives_loop), None)
     if driver is not None:
         driver.run()
     else:
         loop.run()
+    for rec in recorders:
+        rec.finish()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -201,7 +201,8 @@ class LeanLoop:
         self.nodes: tuple[LoopNode, ...] = tuple(node) if isinstance(node, Sequence) \
             else (node,)
         #: dispatch only the newest queued message of each subscription (a node that fell
-        #: behind in real-time mode skips to the latest tick; lockstep queues hold one)
+        #: behind in real-time mode skips to the latest tick; lockstep queues hold one),
+        #: except for a node whose ``conflatable`` is False (the recorder)
         self.conflate = conflate
         self.timeout_ns = int(round(timeout_sec * 1e9))
         self.on_timeout = on_timeout
@@ -214,8 +215,9 @@ class LeanLoop:
 
     def rebuild(self) -> None:
         """Re-read the nodes' subscriptions/services (call after creating new ones)."""
-        subs = [s for n in self.nodes for s in n.subscriptions]
-        self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback) for s in subs]
+        self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
+                       self.conflate and getattr(n, "conflatable", True))
+                      for n in self.nodes for s in n.subscriptions]
         self._srvs = [s for n in self.nodes for s in n.services]
         self._next_service_poll = 0
         self._gcs = [n.stop_guard.handle for n in self.nodes]
@@ -229,17 +231,17 @@ class LeanLoop:
             self.rebuild()
         ws = self._ws
         ws.clear_entities()
-        for handle, _, _, _, _ in self._subs:
+        for handle, *_ in self._subs:
             ws.add_subscription(handle)
         for gc in self._gcs:
             ws.add_guard_condition(gc)
         ws.wait(self.timeout_ns if timeout_ns is None else timeout_ns)
         ready = ws.get_ready_entities("subscription")
         n = 0
-        for handle, pointer, msg_type, raw, callback in self._subs:
+        for handle, pointer, msg_type, raw, callback, conflate in self._subs:
             if pointer in ready:
                 info = handle.take_message(msg_type, raw)
-                if self.conflate:
+                if conflate:
                     while info is not None and (newer := handle.take_message(msg_type, raw)):
                         info = newer
                 if info is not None:
