@@ -214,7 +214,7 @@ def graph_bench(duration: float, repeats: int,
             for mode, compose, observe_all, record in GRAPH_CONFIGS:
                 key = config_key(mode, compose, observe_all, record)
                 say(f"graph {rep + 1}/{repeats}: {key}, {duration} s")
-                bag = str(Path(tmp) / f"bag{rep}") if record else None
+                bag = str(Path(tmp) / f"{key.replace('/', '_')}_{rep}") if record else None
                 runs[key].append(graph_run(mode, duration, bag, compose, observe_all))
     return {key: layout_figures(r) for key, r in runs.items()}
 
@@ -254,11 +254,14 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
     out["core_tick_us_median"] = core["total"]["median"]
     out["core_tick_us_p99"] = core["total"]["p99"]
     out["inprocess_rtf"] = loop["rtf"]
-    say("scaling: straight plans of 10, 100 and 1000 steps")
-    out["scaling"] = []
-    for n_steps in (10, 100, 1000):
-        r = closed_loop(straight_plan(n_steps, 0.1, 0.8), "extended", n_scale)
-        out["scaling"].append({"steps": n_steps, "ticks": n_scale, **r})
+    say("scaling: straight plans of 10, 100 and 1000 steps (3 rounds, interleaved)")
+    runs: dict[int, list[dict[str, float]]] = {n: [] for n in (10, 100, 1000)}
+    for _ in range(3):  # round-robin: a slow phase of the machine hits every plan alike
+        for n_steps, r in runs.items():
+            r.append(closed_loop(straight_plan(n_steps, 0.1, 0.8), "extended", n_scale))
+    out["scaling"] = [{"steps": n_steps, "ticks": n_scale, "rounds": len(r),
+                       **{k: float(np.median([x[k] for x in r])) for k in r[0]}}
+                      for n_steps, r in runs.items()]
     out["graph_lockstep_rtf"] = out["realtime_rate_hz"] = None
     out["realtime_latency_us_median"] = out["realtime_latency_us_p99"] = None
     out["record_overhead_fraction"] = None

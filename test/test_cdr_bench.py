@@ -92,3 +92,26 @@ def test_bench_json_has_the_issue_keys() -> None:
     assert {(q["plan"], q["controller"]) for q in r["quality"]} == {
         ("paper_plan.yaml", "lip"), ("paper_plan.yaml", "extended")}
     assert [s["steps"] for s in r["scaling"]] == [10, 100, 1000]
+
+
+def test_graph_bench_gives_every_recorded_run_its_own_bag(monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    """Bookkeeping of the graph section (the launches themselves are replaced by a recorder of
+    their arguments): every configuration runs ``repeats`` times and no two recorded runs
+    share a bag folder (a reused folder makes the launch refuse to record)."""
+    from cp_walking import bench
+
+    calls = []
+
+    def fake_run(mode, duration, record=None, compose="none", metrics=True):  # noqa: ANN001, ANN202
+        calls.append((mode, compose, metrics, record))
+        return {"code": 0, "message": "", "compose": compose, "observed": "",
+                "stats": {"real_time_factor": 1.0}, "cpu_percent": {}, "fell": False}
+
+    monkeypatch.setattr(bench, "graph_run", fake_run)
+    g = bench.graph_bench(0.1, 2, say=lambda _s: None)
+    assert set(g) == {bench.config_key(*c) for c in bench.GRAPH_CONFIGS}
+    assert len(calls) == 2 * len(bench.GRAPH_CONFIGS)
+    bags = [c[3] for c in calls if c[3] is not None]
+    assert len(bags) == 2 * sum(1 for c in bench.GRAPH_CONFIGS if c[3])
+    assert len(set(bags)) == len(bags)
