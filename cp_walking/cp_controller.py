@@ -18,11 +18,15 @@ from cp_walking.gait import STEP, GaitSchedule
 from cp_walking.lip import omega as lip_omega
 from cp_walking.params import ParamsConfig, ParamSpec
 from cp_walking.state import CpCommand, EstimatedState, check_state
-from cp_walking.support_polygon import _project_region, _support_region
+from cp_walking.support_polygon import SupportRegion, _project_region, _support_region
 from cp_walking.validation import require_positive
 
 LIP = "lip"
 EXTENDED = "extended"
+#: [m, rad] the support polygon is rebuilt once a foot pose (x, y, yaw) has moved this far
+#: from the poses it was built for: in double support the non-anchor foot's estimate moves by
+#: ~5e-8 m per tick (encoder noise), and rebuilding the hull costs ~11 us
+REGION_REUSE_TOL = 1e-6
 
 CP_CONTROLLER_PARAMS = (
     ParamSpec("controller", "str", "CP tracking law: 'lip' (5) or 'extended' (17)-(18)",
@@ -71,6 +75,9 @@ class CpControllerStage:
         self.double_support = float(plan.double_support)
         self._k_lip = k_d(self.omega0, config.t_ech)  # (5) gain with the constant omega0
         self._half_sole = (0.5 * self.sole[0], 0.5 * self.sole[1])
+        #: the feet poses ((x, y, yaw) or None each) the current region was built for
+        self._region_feet: tuple | None = None
+        self._region = _support_region(None, None, *self._half_sole)
 
     def planned_support(self, contact: ContactState, tp: float) -> ContactState:
         """Feet that are in contact *and* planned to support at plan time ``tp`` [s].
@@ -89,6 +96,16 @@ class CpControllerStage:
         if step.swing_side == "left":
             return ContactState.RIGHT if contact.right else ContactState.NONE
         return ContactState.LEFT if contact.left else ContactState.NONE
+
+    def _support(self, left: np.ndarray | None, right: np.ndarray | None) -> SupportRegion:
+        """Support polygon of the supporting soles (poses (x, y, z, yaw) or None), reused while
+        no pose moved more than :data:`REGION_REUSE_TOL` from the poses it was built for."""
+        feet = (None if left is None else _xy_yaw(left), None if right is None else _xy_yaw(right))
+        built = self._region_feet
+        if built is None or not (_near(feet[0], built[0]) and _near(feet[1], built[1])):
+            self._region = _support_region(*feet, *self._half_sole)
+            self._region_feet = feet
+        return self._region
 
     def plan_time(self, t: float) -> float:
         """Plan time [s] of sim time ``t`` [s]; negative before the walk starts."""
@@ -116,11 +133,8 @@ class CpControllerStage:
                                float(state.com_vel[2]), float(state.z_ddot),
                                state.moment_terms.tolist(), self.mass, c.t_ech, self.g)
         support = self.planned_support(state.contact, tp)
-        left = state.left_foot.tolist() if support.left else None
-        right = state.right_foot.tolist() if support.right else None
-        region = _support_region(None if left is None else (left[0], left[1], left[3]),
-                                 None if right is None else (right[0], right[1], right[3]),
-                                 *self._half_sole)
+        region = self._support(state.left_foot if support.left else None,
+                               state.right_foot if support.right else None)
         if not region.verts:  # no foot in contact: nothing to project onto
             p_p, projected = np.array(p_d), False
         else:
@@ -129,3 +143,17 @@ class CpControllerStage:
         return CpCommand(state.t, np.array(xi_d), np.array(xi_target), np.array(p_d), p_p,
                          projected, ref.segment_index(tp))
 
+
+def _xy_yaw(pose: np.ndarray) -> tuple[float, float, float]:
+    x, y, _, yaw = pose.tolist()
+    return x, y, yaw
+
+
+def _near(a: tuple[float, float, float] | None, b: tuple[float, float, float] | None) -> bool:
+    """Both None, or two poses (x, y, yaw) within :data:`REGION_REUSE_TOL` per component."""
+    if a is None or b is None:
+        return a is None and b is None
+    ax, ay, ayaw = a
+    bx, by, byaw = b
+    tol = REGION_REUSE_TOL
+    return abs(ax - bx) <= tol and abs(ay - by) <= tol and abs(ayaw - byaw) <= tol
