@@ -102,7 +102,7 @@ class StateEstimator:
         self._sensor_ids = dict(robot.sensor_frame)
         geom = robot.foot
         self._sole_weight = g * (geom.sole_mass if config.compensate_sole_weight else 0.0)
-        self._sole_com = np.array(geom.sole_com_in_sensor)
+        self._sole_com = tuple(float(v) for v in geom.sole_com_in_sensor)
 
     def _kinematics(self, frame: SensorFrame) -> tuple[list[float], dict, dict, list[float]]:
         """Forward kinematics with the base at the origin B, oriented by the IMU; the world
@@ -132,22 +132,30 @@ class StateEstimator:
         return com0, soles, sensors, [ax - sx, ay - sy, az - sz]
 
     def _ground_reaction(self, force: np.ndarray, torque: np.ndarray,
-                         sensor: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
-        """Ground reaction (3,) N, (3,) N m through one foot, in world axes about B.
+                         sensor: pin.SE3) -> tuple[list[float], list[float]]:
+        """Ground reaction (3,) N, (3,) N m through one foot, in world axes about B (floats).
 
         The sensor wrench moved by the sensor pose ``sensor`` = (R, s) in the B frame
-        (f = R f_s, t_B = R t_s + s x f), plus the sole weight m_s g at the sole CoM c, which
-        the sensor does not see (f_z += m_s g, t_B += c x (0, 0, m_s g)); the same model as
-        :func:`cp_walking.wrench_estimation.ground_reaction_wrench`."""
-        wrench = sensor.act(pin.Force(force, torque))
-        f, t = wrench.linear, wrench.angular
+        (f = R f_s, t_B = R t_s + s x f), plus the sole weight m_s g at the sole CoM
+        c = R c_s + s, which the sensor does not see (f_z += m_s g, t_B += c x (0, 0, m_s g));
+        the same model as :func:`cp_walking.wrench_estimation.ground_reaction_wrench`."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = sensor.rotation.tolist()
+        sx, sy, sz = sensor.translation.tolist()
+        ax, ay, az = force.tolist()
+        bx, by, bz = torque.tolist()
+        fx = r00 * ax + r01 * ay + r02 * az
+        fy = r10 * ax + r11 * ay + r12 * az
+        fz = r20 * ax + r21 * ay + r22 * az
+        tx = r00 * bx + r01 * by + r02 * bz + sy * fz - sz * fy
+        ty = r10 * bx + r11 * by + r12 * bz + sz * fx - sx * fz
+        tz = r20 * bx + r21 * by + r22 * bz + sx * fy - sy * fx
         w = self._sole_weight
         if w != 0.0:
-            cx, cy, _ = sensor.act(self._sole_com).tolist()
-            f[2] += w
-            t[0] += cy * w
-            t[1] -= cx * w
-        return f, t
+            cx, cy, cz = self._sole_com
+            fz += w
+            tx += (r10 * cx + r11 * cy + r12 * cz + sy) * w
+            ty -= (r00 * cx + r01 * cy + r02 * cz + sx) * w
+        return [fx, fy, fz], [tx, ty, tz]
 
     def update(self, frame: SensorFrame) -> EstimatedState:
         """Estimate the state at ``frame.t`` from one tick of sensor data.
@@ -176,8 +184,8 @@ class StateEstimator:
         # foot wrenches in world axes about B, which sits at ``offset`` in the world
         fl, tl = self._ground_reaction(frame.left_force, frame.left_torque, sensors["left"])
         fr, tr = self._ground_reaction(frame.right_force, frame.right_torque, sensors["right"])
-        contact = self.contact.update(float(fl[2]), float(fr[2]))
-        zmp = _zmp_unchecked(fl, tl, fr, tr, np.array(offset), 0.0, DEFAULT_MIN_FZ_N)
+        contact = self.contact.update(fl[2], fr[2])
+        zmp = _zmp_unchecked(fl, tl, fr, tr, offset, 0.0, DEFAULT_MIN_FZ_N)
         # CoM velocity: finite difference + first-order low-pass
         dt = self.config.dt
         a, a_mb = (self._alpha, self._alpha_mb) if n == 1 else (

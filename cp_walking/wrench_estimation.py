@@ -196,23 +196,31 @@ def zmp_from_wrenches(
     tr = _vec3("torque_right", torque_right)
     p = _vec3("o", o)
     pz = require_finite_scalar("plane_z", plane_z)
-    return _zmp_unchecked(fl, tl, fr, tr, p, pz, min_fz)
+    return _zmp_unchecked(fl.tolist(), tl.tolist(), fr.tolist(), tr.tolist(), p.tolist(), pz,
+                          min_fz)
 
 
-def _zmp_unchecked(fl: NDArray, tl: NDArray, fr: NDArray, tr: NDArray, p: NDArray, pz: float,
+def _zmp_unchecked(fl: Sequence[float], tl: Sequence[float], fr: Sequence[float],
+                   tr: Sequence[float], p: Sequence[float], pz: float,
                    min_fz: float) -> ZmpEstimate:
-    """:func:`zmp_from_wrenches` on validated (3,) arrays (1 kHz fast path)."""
-    use_l = bool(fl[2] >= min_fz)
-    use_r = bool(fr[2] >= min_fz)
+    """:func:`zmp_from_wrenches` on validated 3-sequences (float lists: the 1 kHz path)."""
+    use_l = fl[2] >= min_fz
+    use_r = fr[2] >= min_fz
     if use_l and use_r:
-        f, t = fl + fr, tl + tr
+        f = (fl[0] + fr[0], fl[1] + fr[1], fl[2] + fr[2])
+        t = (tl[0] + tr[0], tl[1] + tr[1])
     elif use_l:
-        f, t = fl, tl
+        f, t = (fl[0], fl[1], fl[2]), (tl[0], tl[1])
     elif use_r:
-        f, t = fr, tr
+        f, t = (fr[0], fr[1], fr[2]), (tr[0], tr[1])
     else:
-        return ZmpEstimate(p[:2].copy(), fl + fr, False, False, False)
-    return ZmpEstimate(_cop(f, t, p, pz), f.copy(), True, use_l, use_r)
+        return ZmpEstimate(np.array((p[0], p[1])), np.array((fl[0] + fr[0], fl[1] + fr[1],
+                                                              fl[2] + fr[2])),
+                           False, False, False)
+    # CoP of the total wrench (see foot_cop)
+    dz = pz - p[2]
+    zmp = (p[0] + (-t[1] + dz * f[0]) / f[2], p[1] + (t[0] + dz * f[1]) / f[2])
+    return ZmpEstimate(np.array(zmp), np.array(f), True, bool(use_l), bool(use_r))
 
 
 def vertical_acceleration(f_z_total: float, mass: float, g: float = G) -> float:
