@@ -42,6 +42,7 @@ HEADER = struct.Struct("<BIqI")
 TOPIC, MESSAGE, CLOSE = 1, 2, 3
 PIPE_BYTES = 1 << 20  # requested pipe capacity: about 0.4 s of the graph's traffic
 BATCH_BYTES = 1 << 15  # put() collects this much before one os.write (about 10 ticks)
+READ_BYTES = 1 << 20  # the child reads up to this much per call
 
 
 class ProcessBagWriter:
@@ -175,15 +176,18 @@ def _reply(obj: dict[str, Any]) -> None:
     sys.stdout.flush()
 
 
-def _read_exactly(fd: int, n: int, buf: bytearray) -> bool:
-    """Append ``n`` bytes from ``fd`` to ``buf``; False at end of input."""
-    while n > 0:
-        chunk = os.read(fd, n)
-        if not chunk:
-            return False
-        buf += chunk
-        n -= len(chunk)
-    return True
+def _frames(buf: bytearray) -> tuple[list[tuple[int, int, int, bytes]], int]:
+    """The complete frames ``(kind, channel, time, payload)`` at the start of ``buf`` and the
+    number of bytes they take (a partial frame at the end waits for the next read)."""
+    out = []
+    pos, end, size, unpack = 0, len(buf), HEADER.size, HEADER.unpack_from
+    while end - pos >= size:
+        kind, cid, t, n = unpack(buf, pos)
+        if end - pos - size < n:
+            break
+        out.append((kind, cid, t, bytes(buf[pos + size:pos + size + n])))
+        pos += size + n
+    return out, pos
 
 
 def main() -> None:
@@ -209,23 +213,25 @@ def main() -> None:
     error = None
     buf = bytearray()
     try:
-        while True:
+        done = False
+        while not done:
             wait = max(0.0, period - (time.monotonic() - last_flush))
             if select.select([fd], [], [], wait)[0]:
-                buf.clear()
-                if not _read_exactly(fd, HEADER.size, buf):
-                    break
-                kind, cid, t, n = HEADER.unpack(buf)
-                buf.clear()
-                if n and not _read_exactly(fd, n, buf):
-                    break
-                if kind == MESSAGE:
-                    w.write(channels[cid], t, bytes(buf))
-                elif kind == TOPIC:
-                    topic, msgtype, qos = json.loads(buf)
-                    channels[cid] = w.add_topic(topic, msgtype, qos)
-                elif kind == CLOSE:
-                    break
+                chunk = os.read(fd, READ_BYTES)  # every frame that arrived, in one call
+                if not chunk:
+                    break  # end of input: the parent closed the pipe or died
+                buf += chunk
+                frames, used = _frames(buf)
+                del buf[:used]
+                for kind, cid, t, payload in frames:
+                    if kind == MESSAGE:
+                        w.write(channels[cid], t, payload)
+                    elif kind == TOPIC:
+                        topic, msgtype, qos = json.loads(payload)
+                        channels[cid] = w.add_topic(topic, msgtype, qos)
+                    elif kind == CLOSE:
+                        done = True
+                        break
             if time.monotonic() - last_flush >= period:
                 w.flush()
                 last_flush = time.monotonic()
