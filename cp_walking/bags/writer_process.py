@@ -15,7 +15,7 @@ then ``length`` payload bytes. Kinds: TOPIC (payload JSON ``[topic, msgtype, qos
 (payload CDR), CLOSE. The child answers on stdout with JSON lines: ``{"ready": true}`` once
 the bag is open (or ``{"error": ..., "exists": bool}`` and exit 2), and at the end
 ``{"topics": [[topic, msgtype, qos, count, first_ns, last_ns], ...], "error": null | str}``.
-It flushes (closes the open chunk) every ``flush_period`` s, closes the bag on CLOSE or on end
+It runs at niceness :data:`NICE`, flushes (closes the open chunk) every ``flush_period`` s, closes the bag on CLOSE or on end
 of input (its parent died: the bag is still finished), and on a write error (disk full)
 closes the bag up to the last whole chunk, reports and exits 1; the parent's next write then
 fails and :attr:`ProcessBagWriter.error` holds the child's message.
@@ -43,6 +43,10 @@ TOPIC, MESSAGE, CLOSE = 1, 2, 3
 PIPE_BYTES = 1 << 20  # requested pipe capacity: about 0.4 s of the graph's traffic
 BATCH_BYTES = 1 << 15  # put() collects this much before one os.write (about 10 ticks)
 READ_BYTES = 1 << 20  # the child reads up to this much per call
+#: the child's niceness: it yields the CPU to the graph's processes and catches up from the
+#: pipe (measured, 4 interleaved 1.5 s composed runs each: RTF 0.986 at +10, 0.865 at 0,
+#: 1.08 without recording); it needs about 5 % of a core, which CFS still gives it at +10
+NICE = 10
 
 
 class ProcessBagWriter:
@@ -195,6 +199,7 @@ def main() -> None:
     for sig in (signal.SIGINT, signal.SIGTERM):  # the parent's CLOSE or death ends the bag
         signal.signal(sig, signal.SIG_IGN)
     cfg = json.loads(sys.argv[1])
+    os.nice(NICE)
     if cfg.get("max_file_bytes"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the cap fails (EFBIG)
         limit = int(cfg["max_file_bytes"])
