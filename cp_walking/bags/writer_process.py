@@ -15,10 +15,10 @@ then ``length`` payload bytes. Kinds: TOPIC (payload JSON ``[topic, msgtype, qos
 (payload CDR), CLOSE. The child answers on stdout with JSON lines: ``{"ready": true}`` once
 the bag is open (or ``{"error": ..., "exists": bool}`` and exit 2), and at the end
 ``{"topics": [[topic, msgtype, qos, count, first_ns, last_ns], ...], "error": null | str}``.
-It runs at niceness :data:`NICE`, flushes (closes the open chunk) every ``flush_period`` s, closes the bag on CLOSE or on end
-of input (its parent died: the bag is still finished), and on a write error (disk full)
-closes the bag up to the last whole chunk, reports and exits 1; the parent's next write then
-fails and :attr:`ProcessBagWriter.error` holds the child's message.
+It runs at niceness :data:`NICE`, flushes (closes the open chunk) every ``flush_period`` s,
+closes the bag on CLOSE or on end of input (its parent died: the bag is still finished), and
+on a write error (disk full) closes the bag up to the last whole chunk, reports and exits 1;
+the parent's next write then fails and :attr:`ProcessBagWriter.error` holds the child's message.
 """
 
 from __future__ import annotations
