@@ -13,17 +13,12 @@ from cp_walking.kinematics import (
     forward_kinematics,
     standing_configuration,
 )
-from cp_walking.robot_model import RobotModel, mujoco_to_pin_q, pin_q, pin_to_mujoco_q
+from cp_walking.robot_model import mujoco_to_pin_q, pin_q, pin_to_mujoco_q
 from cp_walking.swing import swing_foot_pose
 from cp_walking.validation import NonFiniteInputError
 from sim_bridge.physics import BipedSim
 
 YAW15 = math.radians(15.0)
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return RobotModel.load()
 
 
 @pytest.fixture(scope="module")

@@ -19,11 +19,6 @@ TOL = 1e-7
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return RobotModel.load()
-
-
-@pytest.fixture(scope="module")
 def q_stand(robot):
     joints = standing_configuration(robot)
     return pin_q(np.array([0.0, 0.0, 0.8]), np.array([1.0, 0, 0, 0]), joints)

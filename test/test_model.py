@@ -9,7 +9,6 @@ import pytest
 from cp_walking.kinematics import forward_kinematics, standing_configuration
 from cp_walking.robot_model import (
     JOINT_NAMES,
-    RobotModel,
     mujoco_to_pin_q,
     pin_to_mujoco_q,
     read_foot_geometry,
@@ -18,11 +17,6 @@ from sim_bridge.physics import JOINT_NAMES as SIM_JOINT_NAMES
 from sim_bridge.physics import BipedSim
 
 G = 9.81
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return RobotModel.load()
 
 
 @pytest.fixture(scope="module")
