@@ -24,10 +24,16 @@ from cp_walking.params import ParamsConfig, ParamSpec
 from cp_walking.robot_model import RobotModel
 from cp_walking.sensors import SensorFrame, elapsed_periods
 from cp_walking.state import EstimatedState
-from cp_walking.wrench_estimation import DEFAULT_MIN_FZ_N, _ldot_unchecked, _zmp_unchecked
+from cp_walking.wrench_estimation import (
+    DEFAULT_MIN_FZ_N,
+    _ldot_unchecked,
+    _wrench_about,
+    _zmp_unchecked,
+)
 
 G = 9.81
 _SIDES = ("left", "right")
+_B = (0.0, 0.0, 0.0)  # the base origin B, about which the estimator sums the foot wrenches
 MIN_COM_HEIGHT = 0.1  # [m] below this the LIP omega(t) = sqrt(g/z) is meaningless
 
 
@@ -137,25 +143,10 @@ class StateEstimator:
 
         The sensor wrench moved by the sensor pose ``sensor`` = (R, s) in the B frame
         (f = R f_s, t_B = R t_s + s x f), plus the sole weight m_s g at the sole CoM
-        c = R c_s + s, which the sensor does not see (f_z += m_s g, t_B += c x (0, 0, m_s g));
-        the same model as :func:`cp_walking.wrench_estimation.ground_reaction_wrench`."""
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = sensor.rotation.tolist()
-        sx, sy, sz = sensor.translation.tolist()
-        ax, ay, az = force.tolist()
-        bx, by, bz = torque.tolist()
-        fx = r00 * ax + r01 * ay + r02 * az
-        fy = r10 * ax + r11 * ay + r12 * az
-        fz = r20 * ax + r21 * ay + r22 * az
-        tx = r00 * bx + r01 * by + r02 * bz + sy * fz - sz * fy
-        ty = r10 * bx + r11 * by + r12 * bz + sz * fx - sx * fz
-        tz = r20 * bx + r21 * by + r22 * bz + sx * fy - sy * fx
-        w = self._sole_weight
-        if w != 0.0:
-            cx, cy, cz = self._sole_com
-            fz += w
-            tx += (r10 * cx + r11 * cy + r12 * cz + sy) * w
-            ty -= (r00 * cx + r01 * cy + r02 * cz + sx) * w
-        return [fx, fy, fz], [tx, ty, tz]
+        c = R c_s + s, which the sensor does not see (f_z += m_s g, t_B += c x (0, 0, m_s g)):
+        the code of :func:`cp_walking.wrench_estimation.ground_reaction_wrench`, about B."""
+        return _wrench_about(force.tolist(), torque.tolist(), sensor.rotation.tolist(),
+                             sensor.translation.tolist(), _B, self._sole_com, self._sole_weight)
 
     def update(self, frame: SensorFrame) -> EstimatedState:
         """Estimate the state at ``frame.t`` from one tick of sensor data.

@@ -5,10 +5,10 @@ sensor origin, in the sensor frame, as the wrench the sole exerts on the leg (st
 ``f_z > 0``). Everything else is in the world frame (z up, ground at ``z = 0``), torques are
 always given *about a stated world point* ``o``.
 
-The ZMP and L-dot fast paths (``_zmp_unchecked``, ``_ldot_unchecked``) run every 1 ms tick
-in the estimator, so their 3-vector algebra is plain float math (``np.cross`` on (3,)
-arrays costs several microseconds); the estimator moves the foot wrenches with pinocchio's
-SE3 action, which equals :func:`ground_reaction_wrench` (tested).
+The foot wrench, ZMP and L-dot fast paths (``_wrench_about``, ``_zmp_unchecked``,
+``_ldot_unchecked``) run every 1 ms tick in the estimator, so their 3-vector algebra is plain
+float math (``np.cross`` on (3,) arrays costs several microseconds); the public functions
+check their arguments and call the same code.
 """
 
 from __future__ import annotations
@@ -66,6 +66,14 @@ def sensor_wrench_to_world(
     ``sensor_pos`` (3,) m and ``sensor_rot`` (3, 3) (sensor-to-world rotation) give the sensor
     pose. Returns ``(f_w, t_o)`` with ``f_w = R f_s`` and ``t_o = R t_s + (s - o) x f_w``.
     """
+    f, t = _wrench_about(*_sensor_inputs(force_s, torque_s, sensor_pos, sensor_rot, about))
+    return np.array(f), np.array(t)
+
+
+def _sensor_inputs(force_s: ArrayLike, torque_s: ArrayLike, sensor_pos: ArrayLike,
+                   sensor_rot: ArrayLike, about: ArrayLike) -> tuple[list, ...]:
+    """The checked arguments of :func:`sensor_wrench_to_world` as float lists (NaN/inf and
+    wrong shapes raise, naming the argument)."""
     f_s = _vec3("force_s", force_s)
     t_s = _vec3("torque_s", torque_s)
     s = _vec3("sensor_pos", sensor_pos)
@@ -73,22 +81,34 @@ def sensor_wrench_to_world(
     rot = require_finite("sensor_rot", sensor_rot)
     if rot.shape != (3, 3):
         raise ValueError(f"sensor_rot must have shape (3, 3), got {rot.shape}")
-    return _sensor_wrench_unchecked(f_s, t_s, s, rot, o)
+    return f_s.tolist(), t_s.tolist(), rot.tolist(), s.tolist(), o.tolist()
 
 
-def _sensor_wrench_unchecked(
-    f_s: NDArray, t_s: NDArray, s: NDArray, rot: NDArray, o: NDArray
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """:func:`sensor_wrench_to_world` on already validated float arrays (1 kHz fast path)."""
-    f_w = rot @ f_s
-    t_w = rot @ t_s
-    fx, fy, fz = f_w.tolist()
-    tx, ty, tz = t_w.tolist()
-    sx, sy, sz = s.tolist()
-    ox, oy, oz = o.tolist()
-    rx, ry, rz = sx - ox, sy - oy, sz - oz
-    torque = np.array((tx + ry * fz - rz * fy, ty + rz * fx - rx * fz, tz + rx * fy - ry * fx))
-    return f_w, torque
+def _wrench_about(f_s: Sequence[float], t_s: Sequence[float], rot: Sequence[Sequence[float]],
+                  s: Sequence[float], o: Sequence[float], c_s: Sequence[float] = (0.0, 0.0, 0.0),
+                  w: float = 0.0) -> tuple[list[float], list[float]]:
+    """The one implementation of the foot wrench model, on validated floats (1 kHz path).
+
+    Sensor wrench ``f_s``, ``t_s`` in world axes about the point ``o`` for the sensor pose
+    (``rot`` rows, position ``s``): ``f = R f_s``, ``t_o = R t_s + (s - o) x f``; plus, for
+    ``w`` = m_s g > 0 N, the sole weight at its CoM ``c = R c_s + s`` (``f_z += w``,
+    ``t_o += (c - o) x (0, 0, w)``). Returns ``([f_x, f_y, f_z], [t_x, t_y, t_z])``."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
+    ax, ay, az = f_s
+    bx, by, bz = t_s
+    rx, ry, rz = s[0] - o[0], s[1] - o[1], s[2] - o[2]
+    fx = r00 * ax + r01 * ay + r02 * az
+    fy = r10 * ax + r11 * ay + r12 * az
+    fz = r20 * ax + r21 * ay + r22 * az
+    tx = r00 * bx + r01 * by + r02 * bz + ry * fz - rz * fy
+    ty = r10 * bx + r11 * by + r12 * bz + rz * fx - rx * fz
+    tz = r20 * bx + r21 * by + r22 * bz + rx * fy - ry * fx
+    if w != 0.0:
+        cx, cy, cz = c_s
+        fz += w
+        tx += (r10 * cx + r11 * cy + r12 * cz + ry) * w
+        ty -= (r00 * cx + r01 * cy + r02 * cz + rx) * w
+    return [fx, fy, fz], [tx, ty, tz]
 
 
 def ground_reaction_wrench(
@@ -110,40 +130,26 @@ def ground_reaction_wrench(
     the sole accelerates and this compensation is only approximate (the reading is then not a
     ground reaction anyway). ``sole_mass = 0`` (default) skips the compensation.
     """
-    f_w, t_o = sensor_wrench_to_world(force_s, torque_s, sensor_pos, sensor_rot, about)
+    args = _sensor_inputs(force_s, torque_s, sensor_pos, sensor_rot, about)
     m_s = require_finite_scalar("sole_mass", sole_mass)
     if m_s < 0.0:
         raise ValueError(f"sole_mass must be >= 0, got {m_s!r}")
     if m_s == 0.0:
-        return f_w, t_o
-    if sole_com_s is None:
-        raise ValueError("sole_com_s is required when sole_mass > 0")
-    c_s = _vec3("sole_com_s", sole_com_s)
-    w = m_s * require_positive("g", g)
-    _add_sole_weight(f_w, t_o, np.asarray(sensor_rot, dtype=float), c_s,
-                     np.asarray(sensor_pos, dtype=float), np.asarray(about, dtype=float), w)
-    return f_w, t_o
+        f, t = _wrench_about(*args)
+    else:
+        if sole_com_s is None:
+            raise ValueError("sole_com_s is required when sole_mass > 0")
+        c_s = _vec3("sole_com_s", sole_com_s)
+        f, t = _wrench_about(*args, c_s.tolist(), m_s * require_positive("g", g))
+    return np.array(f), np.array(t)
 
 
-def _add_sole_weight(f_w: NDArray, t_o: NDArray, rot: NDArray, c_s: NDArray, s: NDArray,
-                     o: NDArray, w: float) -> None:
-    """Add the sole weight ``w`` N acting at its CoM ``c_s`` (sensor frame) in place."""
-    c = rot @ c_s
-    # (c - o) x (0, 0, w) = (c_y w, -c_x w, 0)
-    f_w[2] += w
-    t_o[0] += (float(c[1]) + float(s[1]) - float(o[1])) * w
-    t_o[1] -= (float(c[0]) + float(s[0]) - float(o[0])) * w
-
-
-def _cop(f: NDArray, t: NDArray, o: NDArray, plane_z: float) -> NDArray[np.float64]:
-    dz = plane_z - float(o[2])
-    fz = float(f[2])
-    return np.array(
-        (
-            float(o[0]) + (-float(t[1]) + dz * float(f[0])) / fz,
-            float(o[1]) + (float(t[0]) + dz * float(f[1])) / fz,
-        )
-    )
+def _cop(f: Sequence[float], t: Sequence[float], o: Sequence[float],
+         plane_z: float) -> tuple[float, float]:
+    """CoP (x, y) on ``z = plane_z`` of the wrench ``f``, ``t`` about ``o`` (see
+    :func:`foot_cop`), on validated floats."""
+    dz = plane_z - o[2]
+    return o[0] + (-t[1] + dz * f[0]) / f[2], o[1] + (t[0] + dz * f[1]) / f[2]
 
 
 def foot_cop(
@@ -171,7 +177,7 @@ def foot_cop(
     pz = require_finite_scalar("plane_z", plane_z)
     if not f[2] >= min_fz:
         raise InsufficientNormalForceError(f"f_z = {float(f[2]):.3g} N < min_fz = {min_fz} N")
-    return _cop(f, t, p, pz)
+    return np.array(_cop(f.tolist(), t.tolist(), p.tolist(), pz))
 
 
 def zmp_from_wrenches(
@@ -217,10 +223,8 @@ def _zmp_unchecked(fl: Sequence[float], tl: Sequence[float], fr: Sequence[float]
         return ZmpEstimate(np.array((p[0], p[1])), np.array((fl[0] + fr[0], fl[1] + fr[1],
                                                               fl[2] + fr[2])),
                            False, False, False)
-    # CoP of the total wrench (see foot_cop)
-    dz = pz - p[2]
-    zmp = (p[0] + (-t[1] + dz * f[0]) / f[2], p[1] + (t[0] + dz * f[1]) / f[2])
-    return ZmpEstimate(np.array(zmp), np.array(f), True, bool(use_l), bool(use_r))
+    return ZmpEstimate(np.array(_cop(f, t, p, pz)), np.array(f), True, bool(use_l),
+                       bool(use_r))
 
 
 def vertical_acceleration(f_z_total: float, mass: float, g: float = G) -> float:
