@@ -125,8 +125,8 @@ class ClosedFormIK:
         self.max_iterations = int(max_iterations)
         self.tol_pos = require_positive("tol_pos", tol_pos)
         self._data = robot.model.createData()
-        self.legs = {s: LegGeometry.from_model(robot, s) for s in SIDES}
-        self._left, self._right = self.legs["left"], self.legs["right"]
+        #: left and right leg (SIDES order)
+        self.legs = tuple(LegGeometry.from_model(robot, s) for s in SIDES)
         self._limits = tuple(zip(robot.q_lower.tolist(), robot.q_upper.tolist(), strict=True))
         self._q = np.zeros(7 + N_JOINTS)
         self._warm_q: NDArray[np.float64] | None = None  # q of the previous solve ...
@@ -136,7 +136,7 @@ class ClosedFormIK:
 
     def _nominal_gain(self) -> list[list[float]]:
         """G = (dc/dp)^-1 at a nominal stance (soles under the hips, knees bent)."""
-        left, right = self.legs["left"], self.legs["right"]
+        left, right = self.legs
         z = left.ankle_to_sole + 0.9 * (left.thigh + left.shank)
         feet = ((left.hip[0], left.hip[1], 0.0), (right.hip[0], right.hip[1], 0.0))
         h = 1e-4
@@ -157,17 +157,14 @@ class ClosedFormIK:
         c, s = math.cos(pelvis_yaw), math.sin(pelvis_yaw)
         px, py, pz = pelvis
         clamped: list[str] = []
-        geo, (hx, hy, hz) = self._left, self._left.hip
-        joints, straight = leg_angles(geo, (px + c * hx - s * hy, py + s * hx + c * hy, pz + hz),
-                                      pelvis_yaw, soles[0], yaws[0])
-        if straight:
-            clamped.append("left knee straight")
-        geo, (hx, hy, hz) = self._right, self._right.hip
-        right, straight = leg_angles(geo, (px + c * hx - s * hy, py + s * hx + c * hy, pz + hz),
-                                     pelvis_yaw, soles[1], yaws[1])
-        if straight:
-            clamped.append("right knee straight")
-        joints += right
+        joints: list[float] = []
+        for geo, sole, yaw, side in zip(self.legs, soles, yaws, SIDES, strict=True):
+            hx, hy, hz = geo.hip
+            angles, straight = leg_angles(geo, (px + c * hx - s * hy, py + s * hx + c * hy,
+                                                pz + hz), pelvis_yaw, sole, yaw)
+            if straight:
+                clamped.append(f"{side} knee straight")
+            joints += angles
         for i, (lo, hi) in enumerate(self._limits):
             v = joints[i]
             if v < lo or v > hi:
