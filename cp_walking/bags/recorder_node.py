@@ -124,7 +124,7 @@ class RecorderNode(LoopNode):
         self._types: dict[str, str] = {}
         self.lean = LeanLoop(self, timeout_sec=0.05)
         self.tapped: set[str] = set()
-        self._next_discovery = 0.0
+        self._next_discovery = time.monotonic() + p["discovery_period"]  # after _discover()
         self._progress_done: threading.Event | None = None
         for topic in self.wanted:  # known types: subscribe now, before the graph starts
             if topic in GRAPH_TOPICS:
@@ -145,11 +145,7 @@ class RecorderNode(LoopNode):
             self.get_logger().error(f"{topic} not recorded: {exc}")
             self.subscribed[topic] = -1
             return
-        cid = self.subscribed.get(topic, -1)
-        if cid < 0:
-            cid = self.bag.add_topic(topic, msgtype)
-            self.subscribed[topic] = cid
-            self.received[topic] = 0
+        cid = self._channel(topic, msgtype)
         self._types[topic] = msgtype
         put, now, received = self.bag.put, time.time_ns, self.received
 
@@ -160,6 +156,16 @@ class RecorderNode(LoopNode):
         self._subs[topic] = self.create_subscription(
             cls, topic, cb, _qos(self.params["qos_depth"], transient, reliable), raw=True)
         self.lean.rebuild()
+
+    def _channel(self, topic: str, msgtype: str) -> int:
+        """The bag channel of ``topic``, registered on first use (a resubscription or a tap
+        keeps the channel and the received count)."""
+        cid = self.subscribed.get(topic, -1)
+        if cid < 0:
+            cid = self.bag.add_topic(topic, msgtype)
+            self.subscribed[topic] = cid
+            self.received[topic] = 0
+        return cid
 
     def tap_publishers(self, node: Node) -> None:
         """Record what ``node`` (in this process) publishes on the recorded topics at the
@@ -194,11 +200,7 @@ class RecorderNode(LoopNode):
         if sub is not None:
             self.destroy_subscription(sub)
             self.lean.rebuild()
-        cid = self.subscribed.get(topic, -1)
-        if cid < 0:
-            cid = self.bag.add_topic(topic, msgtype)
-            self.subscribed[topic] = cid
-            self.received.setdefault(topic, 0)
+        cid = self._channel(topic, msgtype)
         self.tapped.add(topic)
         put, now, received, publish = self.bag.put, time.time_ns, self.received, pub.publish
 
@@ -252,32 +254,24 @@ class RecorderNode(LoopNode):
             self._subscribe(topic, types[0], transient, reliable)
 
     def run(self) -> None:
-        period = self.params["discovery_period"]
-        next_discovery = next_progress = time.monotonic() + period
-        progress = self.params["progress_file"]
+        """Standalone: take messages until a stop is requested, then :meth:`finish`."""
+        self.start_progress()
         while not self.stop_requested and self.context.ok():
             self.lean.spin_once()
-            now = time.monotonic()
-            if now >= next_discovery:
-                self._discover()
-                next_discovery = now + period
-            if progress and now >= next_progress:
-                _write_progress(progress, self.received)
-                next_progress = now + 0.2
-        self._drain()
-        self._close()
+            self.on_idle()
+        self.finish()
 
-    # --- in a container (cp_walking.nodes.container): the loop is shared, not ours ---------
+    # --- also called by a container (cp_walking.nodes.container), whose loop is shared -----
     def on_idle(self) -> None:
-        """Shared-loop idle hook: topic discovery every ``discovery_period``."""
+        """Topic discovery every ``discovery_period`` (in a container: its idle hook)."""
         now = time.monotonic()
         if now >= self._next_discovery:
             self._discover()
             self._next_discovery = now + self.params["discovery_period"]
 
     def start_progress(self) -> None:
-        """Rewrite ``progress_file`` every 0.2 s from a thread (the shared loop is paced by
-        another node); stopped by :meth:`finish`."""
+        """Rewrite ``progress_file`` every 0.2 s from a thread (in a container the loop is
+        paced by another node); stopped by :meth:`finish`."""
         path = self.params["progress_file"]
         if not path or self._progress_done is not None:
             return
@@ -290,8 +284,8 @@ class RecorderNode(LoopNode):
         threading.Thread(target=write, name="recorder-progress", daemon=True).start()
 
     def finish(self) -> None:
-        """End of a container run: drain the subscriptions, close the bag, write the stats
-        (SystemExit(1) on a write error, as the standalone recorder)."""
+        """End of the run: drain the subscriptions, close the bag, write the stats
+        (SystemExit(1) on a write error)."""
         if self._progress_done is not None:
             self._progress_done.set()
         self._drain()
