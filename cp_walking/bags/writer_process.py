@@ -23,6 +23,7 @@ the parent's next write then fails and :attr:`ProcessBagWriter.error` holds the 
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import resource
@@ -72,10 +73,8 @@ class ProcessBagWriter:
         assert self._proc.stdin is not None and self._proc.stdout is not None
         self._fd = self._proc.stdin.fileno()
         try:
-            import fcntl
-
-            fcntl.fcntl(self._fd, 1031, PIPE_BYTES)  # F_SETPIPE_SZ (Linux)
-        except OSError:
+            fcntl.fcntl(self._fd, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+        except OSError:  # above /proc/sys/fs/pipe-max-size: keep the default 64 KiB
             pass
         hello = json.loads(self._proc.stdout.readline() or b'{"error": "writer died"}')
         if "error" in hello:
@@ -88,7 +87,6 @@ class ProcessBagWriter:
         self.max_backlog = 0  # the pipe buffers; no Python-side queue
         self.topics: list[TopicCount] = []
         self._header = HEADER.pack
-        self._write = os.write
         self._buf = bytearray()
         self._buffered = 0  # messages in _buf
 
@@ -125,16 +123,13 @@ class ProcessBagWriter:
     def _write_all(self, data: bytes | bytearray) -> None:
         view = memoryview(data)
         while view:
-            view = view[self._write(self._fd, view):]
+            view = view[os.write(self._fd, view):]
 
     def _send(self, kind: int, cid: int, t: int, payload: bytes) -> None:
+        """A control frame (TOPIC, CLOSE), after the buffered messages, at once."""
+        self._buf += self._header(kind, cid, t, len(payload))
+        self._buf += payload
         self.flush()
-        if self.error is not None:
-            return
-        try:
-            self._write_all(self._header(kind, cid, t, len(payload)) + payload)
-        except OSError:  # BrokenPipeError: the child stopped (write error) or died
-            self._child_failed()
 
     def _child_failed(self) -> None:
         if self.error is not None:
