@@ -15,7 +15,13 @@ from sensor_msgs.msg import JointState
 
 from cp_walking.bags.reader import deserialize, iter_raw, open_bag
 from cp_walking.bags.writer import BagExistsError, BagWriteError
-from cp_walking.bags.writer_process import ProcessBagWriter
+from cp_walking.bags.writer_process import (
+    BATCH_BYTES,
+    HEADER,
+    PIPE_BYTES,
+    READ_BYTES,
+    ProcessBagWriter,
+)
 
 
 def _js(i: int) -> bytes:
@@ -51,7 +57,11 @@ def test_write_error_in_the_child_reaches_the_parent(tmp_path: Path) -> None:
     w = ProcessBagWriter(tmp_path / "bag", chunk_size=4096, max_file_bytes=200_000,
                          on_error=errors.append)
     cid = w.add_topic("/joint_states", "sensor_msgs/msg/JointState")
-    for i in range(20_000):  # about 2 MB: far past the cap
+    # about 7 MB: more than the cap plus what the pipe (PIPE_BYTES) and one read of the child
+    # (READ_BYTES) can hold once the child has stopped, so a later write must fail
+    n = 60_000
+    assert n * (HEADER.size + len(_js(0))) > 200_000 + PIPE_BYTES + READ_BYTES + BATCH_BYTES
+    for i in range(n):
         w.put(cid, i, _js(i))
     assert len(errors) == 1 and "bag closed with" in errors[0] and w.error == errors[0]
     assert w.dropped > 0
@@ -59,7 +69,7 @@ def test_write_error_in_the_child_reaches_the_parent(tmp_path: Path) -> None:
         w.close()
     info = open_bag(tmp_path / "bag")  # closed up to the last whole chunk
     kept = info.counts["/joint_states"]
-    assert 0 < kept < 20_000 and kept == w.topics[0].count
+    assert 0 < kept < n and kept == w.topics[0].count
 
 
 def test_parent_death_still_finishes_the_bag(tmp_path: Path) -> None:
