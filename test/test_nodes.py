@@ -48,6 +48,7 @@ def _stop(*procs: subprocess.Popen) -> None:
     ("cp_controller", "controller:=foo", "must be one of"),
     ("sim_bridge", "rate:=1000", "'rate'"),
     ("zmp_admittance_controller", "joints:=[a,b]", "'joints'"),
+    ("zmp_admittance_controller", "ik_solver:=analytic", "must be one of"),
     ("footstep_planner", "plan_file:=/nonexistent.yaml", "'plan_file'"),
 ])
 def test_bad_parameter_exits_2_naming_it(node: str, override: str, phrase: str) -> None:
@@ -56,6 +57,17 @@ def test_bad_parameter_exits_2_naming_it(node: str, override: str, phrase: str) 
     out = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=30)
     assert out.returncode == 2, out.stderr
     assert phrase in out.stderr
+
+
+def test_recorder_refuses_an_unknown_writer_naming_it(tmp_path: Path) -> None:
+    from cp_walking.bags.launch_record import recorder_executable
+
+    cmd = [*recorder_executable(), "--ros-args", "-p", f"output:={tmp_path / 'bag'}",
+           "-p", "writer:=disk"]
+    out = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=30)
+    assert out.returncode == 2, out.stderr
+    assert "'writer'" in out.stderr and "must be one of" in out.stderr
+    assert not (tmp_path / "bag").exists()  # refused before the bag folder is made
 
 
 class _Probe:
