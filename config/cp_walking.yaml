@@ -33,6 +33,7 @@
     t_ech: 0.07                   # [s] end of the control horizon of (5)/(18)
     support_margin: 0.015         # [m] projection polygon = soles shrunk by this margin
     preview_steps: 3
+    step_adjustment: false        # move the next footstep when the CP cannot be captured otherwise
 
 "/**/zmp_admittance_controller":
   ros__parameters:

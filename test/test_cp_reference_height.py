@@ -173,6 +173,7 @@ def test_z_nominal_is_required_and_validated():
 def test_controller_stage_builds_the_reference_with_its_com_height(robot):
     assert robot.nominal_com_height == Z0
     cfg = CpControllerConfig(controller="lip", t_ech=0.1, walk_start_time=0.0,
-                             min_double_support=0.0, support_margin=0.0, preview_steps=3)
+                             min_double_support=0.0, support_margin=0.0, preview_steps=3,
+                             step_adjustment=False)
     stage = CpControllerStage(BOBBING, cfg, robot)
     assert stage.reference.omegas == _ref("bobbing").omegas

@@ -70,6 +70,9 @@ CP_CONTROLLER_PARAMS = (
               minimum=0.0, maximum=0.04),
     ParamSpec("preview_steps", "int", "footprints after the current one in the backward "
               "recursion (paper: 3)", minimum=1, maximum=1000),
+    ParamSpec("step_adjustment", "bool", "move the swinging foot's footprint (and the plan "
+              "after it) when the CP cannot reach its end-of-step reference with the ZMP in "
+              "the support polygon (:mod:`cp_walking.core.control.step_adjustment`)"),
 )
 
 
@@ -83,6 +86,7 @@ class CpControllerConfig(ParamsConfig):
     min_double_support: float
     support_margin: float
     preview_steps: int
+    step_adjustment: bool
 
 
 class CpControllerStage:
