@@ -33,7 +33,10 @@
     t_ech: 0.07                   # [s] end of the control horizon of (5)/(18)
     support_margin: 0.015         # [m] projection polygon = soles shrunk by this margin
     preview_steps: 3
-    step_adjustment: false        # move the next footstep when the CP cannot be captured otherwise
+    step_adjustment: true         # move the next footstep when the ZMP cannot capture the CP (no
+                                  # undisturbed walk of the suite changes: README "Pushes")
+    step_adjustment_threshold: 0.01  # [m] smallest footprint move made (bounds the revisions)
+    step_adjustment_window: 0.85  # latest swing phase s at which the footprint may move
 
 "/**/zmp_admittance_controller":
   ros__parameters:

@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 
 import mujoco
+import numpy as np
 import pytest
 
 from cp_walking.app.runner import run_walk
@@ -24,6 +25,12 @@ from cp_walking.core.params import CONFIG_DIR
 from cp_walking.core.plan.footsteps import load_plan
 
 RECORDED = json.loads((Path(__file__).parent / "data" / "paper_walk_recorded.json").read_text())
+
+
+#: log columns and metrics added after the recording, with the value every tick of an
+#: undisturbed walk has (no step adjustment: the planner's plan throughout)
+ADDED_COLUMNS = {"plan_revision": 0.0}
+ADDED_METRICS = {"plan_revisions": 0}
 
 
 def _key(version: str) -> tuple[int, ...]:
@@ -36,8 +43,13 @@ def test_the_paper_walk_is_bit_identical(law: str) -> None:
     res = run_walk(load_plan(CONFIG_DIR / "paper_plan.yaml"), law)
     digest = hashlib.sha256()
     for col in sorted(res.log.data):
+        if col in ADDED_COLUMNS:
+            assert np.all(res.log.column(col) == ADDED_COLUMNS[col]), col
+            continue
         digest.update(res.log.column(col).tobytes())
     metrics = {k: v for k, v in res.metrics.items() if isinstance(v, (int, float, bool))}
+    for k, v in ADDED_METRICS.items():
+        assert metrics.pop(k) == v, k
     version = mujoco.__version__
     if version in RECORDED:
         want = RECORDED[version][law]

@@ -8,10 +8,10 @@ give a bit-identical trajectory. MuJoCo's ground truth is read only for the log 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from cp_walking.app.evaluation.metrics import WalkLog, WalkLogger, walk_metrics
 from cp_walking.core.control_rate import control_period, is_control_tick
@@ -24,6 +24,7 @@ from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.ros.node_params import check_graph, validate_graph
 
 if TYPE_CHECKING:
+    from cp_walking.core.control.cp_controller import PlanRevision
     from sim_bridge.disturbance import Push, TickPush
     from sim_bridge.physics import BipedSim
 
@@ -32,16 +33,19 @@ FrameHook = Callable[[int, "BipedSim"], None]
 
 
 def build_stages(plan: FootstepPlan, params_file: str | Path = DEFAULT_PARAMS_FILE,
-                 controller: str | None = None, robot: RobotModel | None = None) -> Stages:
+                 controller: str | None = None, robot: RobotModel | None = None,
+                 overrides: Mapping[str, Mapping[str, Any]] | None = None) -> Stages:
     """Estimator, CP controller and whole-body stage from the nodes' sections of one params
     file, validated as the nodes validate them.
 
     ``controller`` (lip | extended) overrides the CP law of the ``cp_controller`` section and
-    nothing else: the estimator and the ZMP controller are the same for both laws."""
+    nothing else: the estimator and the ZMP controller are the same for both laws.
+    ``overrides[node][name]`` replaces a parameter of the file (validated as the file's)."""
     robot = robot or RobotModel.load()
-    p = validate_graph(params_file, STAGE_NODES,
-                       {"cp_controller": {"controller": controller} if controller else {}},
-                       plan)
+    over = {node: dict(values) for node, values in (overrides or {}).items()}
+    if controller:
+        over.setdefault("cp_controller", {})["controller"] = controller
+    p = validate_graph(params_file, STAGE_NODES, over, plan)
     return Stages.from_params(robot, plan, p)
 
 
@@ -54,12 +58,15 @@ class WalkResult:
     late_liftoffs: int
     #: the pushes of the walk, resolved to ticks (empty: undisturbed)
     pushes: tuple[TickPush, ...] = ()
+    #: the plan revisions of the walk (the planner's first; then one per step adjustment)
+    revisions: tuple[PlanRevision, ...] = ()
 
 
 def run_walk(plan: FootstepPlan, controller: str | None = "extended",
              params_file: str | Path = DEFAULT_PARAMS_FILE,
              extra_time: float = 0.5, frame_hook: FrameHook | None = None,
-             pushes: Sequence[Push] = ()) -> WalkResult:
+             pushes: Sequence[Push] = (),
+             overrides: Mapping[str, Mapping[str, Any]] | None = None) -> WalkResult:
     """Walk ``plan`` in MuJoCo at 1 kHz with the CP law ``controller`` (None: the params
     file's); the simulated robot (its model error), its sensors and the fall height are the
     ``sim_bridge`` section's. ``frame_hook(tick, sim)`` (a video's
@@ -68,7 +75,8 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     (:class:`~sim_bridge.disturbance.Push`) act on the steps of their ticks
     (:func:`~sim_bridge.disturbance.resolve_push`; a gait phase on this plan's schedule);
     a bad push raises :class:`~sim_bridge.disturbance.PushError` before the walk.
-    Returns the log and metrics."""
+    ``overrides[node][name]`` replaces parameters of the stages' sections
+    (:func:`build_stages`). Returns the log and metrics."""
     from sim_bridge.command_extrapolation import CommandHistory
     from sim_bridge.config import SIM_BRIDGE_PARAMS  # only needed here
     from sim_bridge.disturbance import PushSchedule, resolve_pushes
@@ -76,7 +84,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     from sim_bridge.sensor_frame import read_sensor_frame
     from sim_bridge.sensor_model import SensorModel, SensorModelConfig
 
-    stages = build_stages(plan, params_file, controller)
+    stages = build_stages(plan, params_file, controller, overrides=overrides)
     sim_p = load_node_params("sim_bridge", SIM_BRIDGE_PARAMS, params_file)
     check_graph({"sim_bridge": sim_p})
     sensors = SensorModel(SensorModelConfig.from_params(sim_p))
@@ -110,7 +118,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
                 log.data["fallen"][log.n - 1] = 1.0
                 break
             cmd = stages.cp.update(state)
-            wb = stages.whole_body.update(state, cmd)
+            wb = stages.whole_body.update(state, cmd, stages.plan_of(cmd))
             commands.push(wb.joints, tick)
             fallen = fallen or sim.has_fallen(fall_height)  # ground truth: evaluation only
             logger.append(state, cmd, wb.com_target[:2], wb.ik_ok, sim.true_com(),
@@ -126,4 +134,5 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
         sim.step(commands.setpoint(tick))
     metrics = walk_metrics(log, stages.cp.config.controller, len(plan.steps))
     metrics["zmp_model"] = stages.whole_body.config.zmp_model
-    return WalkResult(log, metrics, stages.cp.gait.late_steps, tuple(schedule.pushes))
+    return WalkResult(log, metrics, stages.cp.gait.late_steps, tuple(schedule.pushes),
+                      tuple(stages.cp.revisions))

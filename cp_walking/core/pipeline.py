@@ -23,6 +23,7 @@ from cp_walking.core.estimation.state_estimation import EstimatorConfig, StateEs
 from cp_walking.core.model.dls_ik import WholeBodyIK, standing_configuration
 from cp_walking.core.model.robot_model import RobotModel, pin_q
 from cp_walking.core.plan.footsteps import FootstepPlan
+from cp_walking.core.state import CpCommand
 
 #: the nodes whose stages make up the pipeline, in the order of the chain
 STAGE_NODES = ("state_estimator", "cp_controller", "zmp_admittance_controller")
@@ -77,6 +78,14 @@ class Stages:
     cp: CpControllerStage
     whole_body: WholeBodyStage
     q_full_init: np.ndarray
+
+    def plan_of(self, cmd: CpCommand) -> FootstepPlan | None:
+        """The plan revision ``cmd`` was computed with if the whole-body stage does not use it
+        yet (the in-process hand-over of a step adjustment; in the graph the plan topic
+        carries it), else None."""
+        if cmd.plan_revision == self.whole_body.plan_revision:
+            return None
+        return self.cp.revisions[cmd.plan_revision].plan
 
     @classmethod
     def from_params(cls, robot: RobotModel, plan: FootstepPlan,

@@ -220,7 +220,7 @@ def _checked_copy(a: np.ndarray, n: int, what: str, slices: dict[str, slice]) ->
 _CMD_SPEC = (
     ("t", 1), ("xi_d", 2), ("xi_target", 2), ("zmp_desired", 2), ("zmp_projected", 2),
     ("projected", 1), ("segment", 1), ("gait_phase", 1), ("gait_step", 1), ("support", 1),
-    ("swing", 1), ("swing_phase", 1),
+    ("swing", 1), ("swing_phase", 1), ("plan_revision", 1),
 )
 CP_COMMAND_FIELDS, _CMD_SLICES = _layout(_CMD_SPEC)
 
@@ -232,7 +232,10 @@ class CpCommand:
     xi_d, xi_target [m]: reference CP (9) and target CP (10); zmp_desired [m]: p_d of the CP law
     ((5) or (17)-(18)); zmp_projected [m]: p_p, its Euclidean projection onto the support polygon
     (section IV); projected: whether the projection moved p_d; segment: reference segment index;
-    gait: the gait state machine's state, which the whole-body stage follows.
+    gait: the gait state machine's state, which the whole-body stage follows; plan_revision:
+    the revision of the footstep plan the command was computed with (0: the planner's; each
+    step adjustment makes the next, :mod:`cp_walking.core.control.step_adjustment`), the one
+    the whole-body stage must use for this tick.
     """
 
     t: float
@@ -243,6 +246,7 @@ class CpCommand:
     projected: bool
     segment: int
     gait: GaitState
+    plan_revision: int = 0
 
     def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
         """Flatten into a float64 vector laid out as :data:`CP_COMMAND_FIELDS`."""
@@ -261,6 +265,7 @@ class CpCommand:
         a[s["support"]] = CONTACT_CODES[g.support]
         a[s["swing"]] = SWING_CODES[g.swing]
         a[s["swing_phase"]] = g.swing_phase
+        a[s["plan_revision"]] = float(self.plan_revision)
         return a
 
     @classmethod
@@ -279,7 +284,8 @@ class CpCommand:
         return cls(t=v[0], xi_d=a[s["xi_d"]], xi_target=a[s["xi_target"]],
                    zmp_desired=a[s["zmp_desired"]], zmp_projected=a[s["zmp_projected"]],
                    projected=v[s["projected"].start] > 0.5,
-                   segment=int(round(v[s["segment"].start])), gait=gait)
+                   segment=int(round(v[s["segment"].start])), gait=gait,
+                   plan_revision=int(round(v[s["plan_revision"].start])))
 
 
 def check_state(state: EstimatedState) -> None:

@@ -87,14 +87,16 @@ WORLD_FRAME = "world"
 _SIDE_CODES = {"left": 0, "right": 1}  # Footstep.LEFT / Footstep.RIGHT
 
 
-def plan_to_msg(plan: FootstepPlan, stamp_ns: int = 0) -> Any:
-    """The plan as a ``cp_walking_msgs/FootstepPlan`` stamped ``stamp_ns`` [ns]."""
+def plan_to_msg(plan: FootstepPlan, stamp_ns: int = 0, revision: int = 0) -> Any:
+    """The plan as a ``cp_walking_msgs/FootstepPlan`` stamped ``stamp_ns`` [ns], its
+    ``revision`` 0 (the planner's) or n > 0 (the n-th step adjustment)."""
     from cp_walking_msgs.msg import ComHeightKnot, Footstep
     from cp_walking_msgs.msg import FootstepPlan as PlanMsg
 
     msg = PlanMsg()
     msg.header.stamp = ns_to_time(stamp_ns)
     msg.header.frame_id = WORLD_FRAME
+    msg.revision = int(revision)
     for dst, src in ((msg.initial_left, plan.initial_left),
                      (msg.initial_right, plan.initial_right)):
         dst.x, dst.y, dst.yaw = float(src.x), float(src.y), float(src.yaw)
@@ -308,7 +310,8 @@ CP_COMMAND_CODEC = RecordCodec(
     "cp_walking_msgs/msg/CpCommand", CP_COMMAND_FIELDS,
     f64=(("xi_d", 3, 2), ("xi_target", 3, 2), ("zmp_desired", 3, 2), ("zmp_projected", 3, 2),
          ("swing_phase", 1, 1)),
-    tail=(("segment", "i", None), ("gait_step", "i", None), ("projected", "B", _BOOL),
+    tail=(("segment", "i", None), ("gait_step", "i", None), ("plan_revision", "i", None),
+          ("projected", "B", _BOOL),
           ("gait_phase", "B", _PHASE_CODES), ("support", "B", _STATE_CODES),
           ("swing", "B", _SWING_CODES)))
 

@@ -81,6 +81,12 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 LATCHED_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The plan topic as the graph's nodes read it, and the cp_controller's plan revisions as it
+#: writes them: every revision must reach every node (a CP command may name any of them), so
+#: both sides keep 100 (a strong push makes a few tens); transient local like the planner's.
+REVISIONS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 # --------------------------------------------------------------------------------------------
 # Parameters
@@ -310,9 +316,11 @@ class LeanLoop:
         """Re-read the nodes' subscriptions/services (call after creating new ones)."""
         # per subscription: NEWEST (conflate), ALL (a node that must see every message:
         # every queued one is dispatched, in order) or ONE (a plain loop: one per wake-up)
+        # (a node's ``every_message`` subscriptions are never conflated: the plan revisions)
         self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
-                       (_NEWEST if getattr(n, "conflatable", True) else _ALL) if self.conflate
-                       else _ONE)
+                       (_NEWEST if getattr(n, "conflatable", True)
+                        and s not in getattr(n, "every_message", ()) else _ALL)
+                       if self.conflate else _ONE)
                       for n in self.nodes for s in n.subscriptions]
         self._srvs = [s for n in self.nodes for s in n.services]
         self._next_service_poll = 0

@@ -33,7 +33,7 @@ METRIC_KEYS = (
     "com_estimation_error_max_mm", "com_estimation_error_mean_mm",
     "zmp_in_support_fraction", "zmp_desired_in_support_fraction", "zmp_projected_fraction",
     "zmp_tracking_error_mean_abs_x_mm", "zmp_tracking_error_mean_abs_y_mm",
-    "ik_unreachable_ticks", "duration_s",
+    "ik_unreachable_ticks", "plan_revisions", "duration_s",
 )
 
 LOG_COLUMNS = {
@@ -41,6 +41,7 @@ LOG_COLUMNS = {
     "zmp": 2, "zmp_valid": 1, "zmp_desired": 2, "zmp_projected": 2, "projected": 1,
     "contact": 1, "zmp_in_support": 1, "zmp_desired_in_support": 1, "com_cmd": 2,
     "ik_ok": 1, "fallen": 1, "in_window": 1, "steps_completed": 1, "sp_lo": 2, "sp_hi": 2,
+    "plan_revision": 1,
 }
 
 
@@ -115,6 +116,7 @@ class WalkLogger:
             steps_completed=self.schedule.steps_completed(tp),
             sp_lo=(min(v[0] for v in verts), min(v[1] for v in verts)) if verts else np.nan,
             sp_hi=(max(v[0] for v in verts), max(v[1] for v in verts)) if verts else np.nan,
+            plan_revision=cmd.plan_revision,
         )
 
 
@@ -174,5 +176,7 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
         "zmp_tracking_error_mean_abs_x_mm": 1e3 * float(zmp_err_mean[0]),
         "zmp_tracking_error_mean_abs_y_mm": 1e3 * float(zmp_err_mean[1]),
         "ik_unreachable_ticks": int(np.sum(log.column("ik_ok") < 0.5)),
+        # step adjustments (0: the planner's plan throughout)
+        "plan_revisions": int(np.max(log.column("plan_revision"))) if log.n else 0,
         "duration_s": float(t[-1] - t[0]) if log.n > 1 else 0.0,
     }

@@ -26,6 +26,7 @@ import numpy as np
 from cp_walking.core.control.cp_laws import extended_zmp_xy, k_d, lip_zmp_xy
 from cp_walking.core.control.cp_reference import CpReference, build_reference
 from cp_walking.core.control.lip import omega as lip_omega
+from cp_walking.core.control.step_adjustment import StepAdjustment, adjust_step
 from cp_walking.core.control.support_polygon import SupportRegion, support_region
 from cp_walking.core.errors import FallDetected
 from cp_walking.core.model.robot_model import RobotModel
@@ -38,6 +39,7 @@ from cp_walking.core.state import (
     EstimatedState,
     GaitPhase,
     GaitState,
+    SwingStatus,
     check_state,
 )
 from cp_walking.core.validation import require_positive
@@ -73,6 +75,12 @@ CP_CONTROLLER_PARAMS = (
     ParamSpec("step_adjustment", "bool", "move the swinging foot's footprint (and the plan "
               "after it) when the CP cannot reach its end-of-step reference with the ZMP in "
               "the support polygon (:mod:`cp_walking.core.control.step_adjustment`)"),
+    ParamSpec("step_adjustment_threshold", "float", "a step adjustment that would move the "
+              "footprint less than this is not made [m]: it bounds the plan revisions of a "
+              "push", minimum=1e-4, maximum=0.1),
+    ParamSpec("step_adjustment_window", "float", "the swing foot's footprint may move until "
+              "this swing phase s in (0, 1]: later the foot cannot follow", minimum=0.05,
+              maximum=1.0),
 )
 
 
@@ -87,10 +95,26 @@ class CpControllerConfig(ParamsConfig):
     support_margin: float
     preview_steps: int
     step_adjustment: bool
+    step_adjustment_threshold: float
+    step_adjustment_window: float
+
+
+@dataclass(frozen=True)
+class PlanRevision:
+    """Revision ``number`` of the walk's footstep plan (0: the planner's), decided at sim time
+    ``t`` [s] by ``adjustment`` (None for revision 0); it is used from the next control tick
+    on, by every stage at the same tick (the CP command names it)."""
+
+    number: int
+    t: float
+    plan: FootstepPlan
+    adjustment: StepAdjustment | None = None
 
 
 class CpControllerStage:
-    """Target CP from the plan, desired ZMP from the CP law, projected onto the support polygon."""
+    """Target CP from the plan, desired ZMP from the CP law, projected onto the support polygon;
+    with ``step_adjustment`` it also revises the plan
+    (:mod:`cp_walking.core.control.step_adjustment`)."""
 
     def __init__(self, plan: FootstepPlan, config: CpControllerConfig,
                  robot: RobotModel) -> None:
@@ -102,19 +126,40 @@ class CpControllerStage:
         self.sole = (robot.foot.length - 2.0 * m, robot.foot.width - 2.0 * m)
         self.g = robot.gravity
         self.omega0 = lip_omega(robot.nominal_com_height, self.g)
-        self.reference: CpReference = build_reference(plan, self.omega0,
-                                                      preview=config.preview_steps,
-                                                      z_nominal=robot.nominal_com_height)
+        self.z0 = robot.nominal_com_height
+        #: the plan revisions of the walk; the last one is in force (:attr:`plan`)
+        self.revisions: list[PlanRevision] = [PlanRevision(0, -math.inf, plan)]
+        self.plan = plan
+        self.reference: CpReference = self._reference(plan)
         self.schedule = GaitSchedule(plan, config.min_double_support)
         #: the gait state machine of the walk; its state goes out with every command
         self.gait = GaitStateMachine(self.schedule, config.walk_start_time)
         self._k_lip = k_d(self.omega0, config.t_ech)  # (5) gain with the constant omega0
-        self.z0 = robot.nominal_com_height
         self.height = plan.com_height_profile()
         self._half_sole = (0.5 * self.sole[0], 0.5 * self.sole[1])
         #: the feet poses ((x, y, yaw) or None each) the current region was built for
         self._region_feet: tuple | None = None
         self._region = support_region(None, None, *self._half_sole)
+
+    def _reference(self, plan: FootstepPlan) -> CpReference:
+        return build_reference(plan, self.omega0, preview=self.config.preview_steps,
+                               z_nominal=self.z0)
+
+    @property
+    def revision(self) -> int:
+        """The number of the plan revision in force."""
+        return self.revisions[-1].number
+
+    def revise(self, t: float, adjustment: StepAdjustment) -> None:
+        """Put the adjusted plan in force from the next tick (decided at sim time ``t`` [s]):
+        the CP reference (9)-(10) and the schedule's footprints are rebuilt from it; the step
+        timing, and so the gait state, is unchanged."""
+        plan = adjustment.plan
+        self.revisions.append(PlanRevision(self.revision + 1, t, plan, adjustment))
+        self.plan = plan
+        self.reference = self._reference(plan)
+        self.schedule = GaitSchedule(plan, self.config.min_double_support)
+        self.gait.schedule = self.schedule
 
     def planned_support(self, contact: ContactState, gait: GaitState) -> ContactState:
         """Feet that are in ``contact`` *and* planned to support in the ``gait`` state.
@@ -161,11 +206,14 @@ class CpControllerStage:
             if self.height:
                 w0 = math.sqrt(self.g / (self.z0 + self.height.dz(tp)))
                 k = k_d(w0, c.t_ech)
-            p_d = lip_zmp_xy((com[0] + vx / w0, com[1] + vy / w0), xi_target, k)
+            xi = (com[0] + vx / w0, com[1] + vy / w0)
+            p_d = lip_zmp_xy(xi, xi_target, k)
         else:
             if not com[2] > 0.0:  # omega(t) = sqrt(g / z) needs z > 0
                 require_positive("z", com[2])
-            p_d = extended_zmp_xy(state.cp.tolist(), xi_target, com, com[2],
+            cx, cy = state.cp.tolist()
+            xi = (cx, cy)
+            p_d = extended_zmp_xy(xi, xi_target, com, com[2],
                                float(state.com_vel[2]), float(state.z_ddot),
                                state.moment_terms.tolist(), self.mass, c.t_ech, self.g)
         gait = self.gait.update(state.t, state.contact)
@@ -179,8 +227,28 @@ class CpControllerStage:
         else:
             res = region.project(p_d[0], p_d[1])
             p_p, projected = res.point, res.projected
-        return CpCommand(state.t, np.array(xi_d), np.array(xi_target), np.array(p_d), p_p,
-                         projected, ref.segment_index(tp), gait)
+        segment = ref.segment_index(tp)
+        cmd = CpCommand(state.t, np.array(xi_d), np.array(xi_target), np.array(p_d), p_p,
+                        projected, segment, gait, self.revision)
+        if (c.step_adjustment and gait.swing is SwingStatus.SWINGING
+                and gait.swing_phase <= c.step_adjustment_window):
+            self._adjust(state.t, tp, segment, gait.step, xi, xi_d, region)
+        return cmd
+
+    def _adjust(self, t: float, tp: float, segment: int, step: int, xi: tuple[float, float],
+                xi_d: tuple[float, float], region: SupportRegion) -> None:
+        """Step adjustment of the swinging ``step`` in reference ``segment`` at plan time
+        ``tp`` [s] for the CP ``xi`` the law fed back and its reference ``xi_d`` [m]."""
+        seg = self.reference.segments[segment]
+        tau = seg.t_end - tp
+        if seg.step_index != step or not tau > 0.0 or not region.verts:
+            return  # (no stance contact: no ZMP to hold, nothing to predict with)
+        zmp_ref = self.reference.zmp_ref(tp).tolist()
+        adj = adjust_step(self.plan, step, self.schedule.steps[step].stance,
+                          (xi[0] - xi_d[0], xi[1] - xi_d[1]), (zmp_ref[0], zmp_ref[1]),
+                          seg.omega, tau, region, self.config.step_adjustment_threshold)
+        if adj is not None:
+            self.revise(t, adj)
 
 
 def _xy_yaw(pose: np.ndarray) -> tuple[float, float, float]:

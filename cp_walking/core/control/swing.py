@@ -80,6 +80,18 @@ def swing_pose(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: fl
             0.5 * h * (1.0 - math.cos(2.0 * math.pi * s)), ayaw + bl * dyaw)
 
 
+def retarget_offset(s0: float, s: float) -> float:
+    """Share in [0, 1] of a footprint move made at swing phase ``s0`` < 1 that the swing foot
+    has taken at phase ``s``: b((s - s0) / (1 - s0)), the minimum-jerk blend over the rest of
+    the swing (0 with zero rate and acceleration at s0, 1 with zero rate at touch-down), so a
+    re-target in flight keeps the foot's pose and velocity continuous."""
+    if s <= s0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return _blend((s - s0) / (1.0 - s0))[0]
+
+
 def swing_foot_sample(
     start_xy_yaw: ArrayLike,
     end_xy_yaw: ArrayLike,

@@ -20,7 +20,7 @@ from enum import StrEnum
 import numpy as np
 import pinocchio as pin
 
-from cp_walking.core.control.swing import swing_pose
+from cp_walking.core.control.swing import retarget_offset, swing_pose
 from cp_walking.core.control.zmp_admittance import ZmpAdmittance
 from cp_walking.core.errors import InputError
 from cp_walking.core.filters import lowpass_gain
@@ -163,6 +163,35 @@ class WholeBodyStage:
         #: (step, swing status) of the previous tick: the gait state's edges latch the poses
         self._seen: tuple[int, SwingStatus] = (-1, SwingStatus.NONE)
         self._lift_start = np.zeros(4)  # the swing foot's pose at its lift-off
+        self._lift_target = (0.0, 0.0, 0.0)  # its footprint (x, y, yaw) at lift-off
+        #: footprint moves of the swing in flight: (phase s0, dx, dy, dyaw) each
+        self._retargets: list[tuple[float, float, float, float]] = []
+        #: the plan revision in force (the CP command names the one of each tick)
+        self.plan_revision = 0
+
+    def revise(self, plan: FootstepPlan, revision: int, swing_phase: float) -> None:
+        """Use revision ``revision`` of the plan (a step adjustment: same timing, moved
+        footprints) from this tick on, at the swing phase ``swing_phase`` of the step in
+        progress. A foot in flight re-targets from where it is: the move of its footprint is
+        blended in over the rest of the swing (:func:`~cp_walking.core.control.swing.
+        retarget_offset`), so its pose and velocity stay continuous."""
+        old = self.schedule
+        self.schedule = GaitSchedule(plan, self.config.min_double_support)
+        self.plan_revision = revision
+        step, status = self._seen
+        if status is SwingStatus.SWINGING and 0.0 <= step < len(old.steps):
+            was = self._swing_end()
+            to = self.schedule.steps[step].swing_to
+            d = (to.x - was[0], to.y - was[1], to.yaw - was[2])
+            if d != (0.0, 0.0, 0.0) and swing_phase < 1.0:
+                self._retargets.append((swing_phase, *d))
+
+    def _swing_end(self) -> tuple[float, float, float]:
+        """The footprint (x, y, yaw) the foot in flight is heading for."""
+        x, y, yaw = self._lift_target
+        for _, dx, dy, dyaw in self._retargets:
+            x, y, yaw = x + dx, y + dy, yaw + dyaw
+        return x, y, yaw
 
     def _feet_targets(self, state: EstimatedState, gait: GaitState,
                       tp: float) -> tuple[np.ndarray, np.ndarray]:
@@ -195,12 +224,17 @@ class WholeBodyStage:
             return poses["left"], poses["right"]  # touched down: wait for the switch
         if seen != self._seen:  # the lift-off tick: the swing starts from the foot's pose
             self._lift_start = poses[side].copy()
+            to = step.swing_to
+            self._lift_target = (to.x, to.y, to.yaw)
+            self._retargets = []
         t_land = step.t_start + step.duration - 0.5 * self.schedule.transfer
         s = gait.swing_phase
-        to = step.swing_to
+        tx, ty, tyaw = self._lift_target
         sx, sy, sz, syaw = self._lift_start.tolist()
-        px, py, pz, yaw = swing_pose(sx, sy, syaw, to.x, to.y, to.yaw, s,
-                                     self.config.swing_height)
+        px, py, pz, yaw = swing_pose(sx, sy, syaw, tx, ty, tyaw, s, self.config.swing_height)
+        for s0, dx, dy, dyaw in self._retargets:  # the footprint moved in flight
+            r = retarget_offset(s0, s)
+            px, py, yaw = px + r * dx, py + r * dy, yaw + r * dyaw
         # Final approach at touchdown_speed (a stiff position-controlled leg must not hit the
         # ground fast: the ground height is only known to a few mm), continued as a ground
         # search below the expected ground if the touch-down is late.
@@ -211,10 +245,20 @@ class WholeBodyStage:
         poses[side] = np.array((px, py, z, yaw))
         return poses["left"], poses["right"]
 
-    def update(self, state: EstimatedState, cmd: CpCommand) -> WholeBodyCommand:
-        """One tick: (21)-(22) -> CoM target; gait -> feet targets; IK -> joint commands."""
+    def update(self, state: EstimatedState, cmd: CpCommand,
+               plan: FootstepPlan | None = None) -> WholeBodyCommand:
+        """One tick: (21)-(22) -> CoM target; gait -> feet targets; IK -> joint commands.
+
+        ``plan``: the plan of ``cmd.plan_revision`` when that is not the revision in force
+        (:meth:`revise`); InputError if it is missing then."""
         c = self.config
         check_state(state)
+        if cmd.plan_revision != self.plan_revision:
+            if plan is None:
+                raise InputError(f"cp_command at t = {cmd.t} s uses plan revision "
+                                 f"{cmd.plan_revision}, the stage has {self.plan_revision}: "
+                                 "the revision's plan is missing")
+            self.revise(plan, cmd.plan_revision, cmd.gait.swing_phase)
         zp = cmd.zmp_projected
         if not math.isfinite(float(zp.dot(zp))):
             require_finite("cp_command.zmp_projected", zp)

@@ -3,13 +3,16 @@
 Thin wrapper of :class:`cp_walking.core.control.cp_controller.CpControllerStage`: the gait
 state machine, reference CP (9), target CP (10), CP law (5) or (17)-(18), Euclidean projection
 onto the support polygon (section IV). The estimator's fall report (``/cp_walking/fall``) puts
-the gait state machine in FALLEN: no CP command is published after it.
+the gait state machine in FALLEN: no CP command is published after it. A step adjustment's
+plan revision goes out on ``footstep_plan`` (``revision`` > 0) at the tick it is decided; the
+CP commands from the next tick on name it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from cp_walking_msgs.msg import CpCommand, CpState
+from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 from std_msgs.msg import String
 
 from cp_walking.core.control.cp_controller import CP_CONTROLLER_PARAMS
@@ -18,9 +21,17 @@ from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.pipeline import make_cp_controller
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.state import EstimatedState
-from cp_walking.ros.messages import CP_COMMAND, CP_COMMAND_CODEC, FALL, STATE, STATE_CODEC
+from cp_walking.ros.messages import (
+    CP_COMMAND,
+    CP_COMMAND_CODEC,
+    FALL,
+    FOOTSTEP_PLAN,
+    STATE,
+    STATE_CODEC,
+    plan_to_msg,
+)
 from cp_walking.ros.nodes.graph_node import GraphNode
-from cp_walking.ros.ros_common import GRAPH_QOS, LATCHED_QOS, run_node
+from cp_walking.ros.ros_common import GRAPH_QOS, LATCHED_QOS, REVISIONS_QOS, run_node
 
 
 class CpControllerNode(GraphNode):
@@ -34,6 +45,8 @@ class CpControllerNode(GraphNode):
     def on_plan(self, plan: FootstepPlan) -> None:
         self.stage = make_cp_controller(RobotModel.load(), plan, self.params)
         self.pub = self.create_publisher(CpCommand, CP_COMMAND, GRAPH_QOS)
+        self.plan_pub = self.create_publisher(FootstepPlanMsg, FOOTSTEP_PLAN, REVISIONS_QOS)
+        self._published_revision = 0
         self.create_subscription(CpState, STATE, self._on_state, GRAPH_QOS,
                                  raw=True)
         self.create_subscription(String, FALL, self._on_fall, LATCHED_QOS)
@@ -49,9 +62,24 @@ class CpControllerNode(GraphNode):
             state = EstimatedState.from_array(STATE_CODEC.unpack_raw(raw, STATE))
             cmd = self.stage.update(state)
             self.pub.publish(CP_COMMAND_CODEC.pack_raw(cmd.to_array(self._out), self._enc))
+            if self.stage.revision != self._published_revision:
+                self._publish_revisions()
         except CpWalkingError as exc:
             self.get_logger().error(f"state rejected, no CP command published: {exc}",
                                     throttle_duration_sec=1.0)
+
+
+    def _publish_revisions(self) -> None:
+        """Publish the plan revisions decided since the last one published (one per tick)."""
+        for rev in self.stage.revisions[self._published_revision + 1:]:
+            adj = rev.adjustment
+            self.plan_pub.publish(plan_to_msg(rev.plan, round(rev.t * 1e9), rev.number))
+            if adj is not None:
+                self.get_logger().info(
+                    f"t = {rev.t:.3f} s: step {adj.step} moved by ({adj.offset[0]:+.3f}, "
+                    f"{adj.offset[1]:+.3f}) m{' (reach limit)' if adj.clamped else ''}: "
+                    f"plan revision {rev.number}")
+        self._published_revision = self.stage.revision
 
 
 def main(args: list[str] | None = None) -> None:

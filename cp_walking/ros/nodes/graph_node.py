@@ -3,6 +3,8 @@
 A node declares its spec table (the core tables are the single source of truth), waits for a
 valid plan on ``/cp_walking/footstep_plan``, then builds its stage and its hot-path entities
 (:meth:`GraphNode.on_plan`). A malformed plan is logged and ignored; the node keeps waiting.
+Later messages on the topic with ``revision`` > 0 are the cp_controller's step adjustments
+(:meth:`GraphNode.on_plan_revision`); the CP command names the revision each tick uses.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 from cp_walking.core.errors import PlanError
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_from_msg
-from cp_walking.ros.ros_common import LATCHED_QOS, LeanLoop, LoopNode, declare_parameters
+from cp_walking.ros.ros_common import REVISIONS_QOS, LeanLoop, LoopNode, declare_parameters
 
 
 class GraphNode(LoopNode):
@@ -29,7 +31,11 @@ class GraphNode(LoopNode):
         super().__init__(node_name)
         self.params: dict[str, Any] = declare_parameters(self, specs)
         self.plan: FootstepPlan | None = None
-        self.create_subscription(FootstepPlanMsg, FOOTSTEP_PLAN, self._on_plan_msg, LATCHED_QOS)
+        plan_sub = self.create_subscription(FootstepPlanMsg, FOOTSTEP_PLAN, self._on_plan_msg,
+                                            REVISIONS_QOS)
+        #: subscriptions whose every queued message is dispatched (LeanLoop): a CP command
+        #: may name any plan revision, none may be skipped
+        self.every_message = (plan_sub,)
         self.lean = LeanLoop(self, timeout_sec=0.1, on_timeout=self.on_idle, conflate=True)
 
     def _on_plan_msg(self, msg: FootstepPlanMsg) -> None:
@@ -37,7 +43,12 @@ class GraphNode(LoopNode):
             plan = plan_from_msg(msg)
         except PlanError as exc:
             topic = self.resolve_topic_name(FOOTSTEP_PLAN)
-            self.get_logger().error(f"malformed footstep plan on {topic} ignored: {exc}")
+            self.get_logger().error(f"malformed footstep plan (revision {msg.revision}) on "
+                                    f"{topic} ignored: {exc}")
+            return
+        if msg.revision > 0:
+            if self.plan is not None:
+                self.on_plan_revision(int(msg.revision), plan)
             return
         if self.plan is not None:
             if plan != self.plan:
@@ -50,6 +61,9 @@ class GraphNode(LoopNode):
 
     def on_plan(self, plan: FootstepPlan) -> None:
         """Build the stage and create the hot-path subscriptions/publishers (override)."""
+
+    def on_plan_revision(self, revision: int, plan: FootstepPlan) -> None:
+        """A step adjustment's plan revision arrived (override where it is used)."""
 
     def on_idle(self) -> None:
         """Called after 0.1 s without any message (override)."""

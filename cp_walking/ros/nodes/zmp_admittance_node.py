@@ -6,7 +6,9 @@ asks for, and the whole-body IK. (The node keeps the design card's name, after i
 the ZMP admittance; it is the whole-body stage.) Publishes
 ``/joint_position_controller/commands`` (reliable, in the order of the ``joints`` parameter,
 ``layout.dim[0].label = "tick=<k>"``) and ``/cp_walking/com_command`` (CoM target, IK status).
-A non-finite joint vector is never published.
+A non-finite joint vector is never published. A CP command that names a plan revision (a
+step adjustment) not received yet waits for it on ``footstep_plan``; the stage switches to it
+at that command's tick, as the CP controller did.
 """
 
 from __future__ import annotations
@@ -57,6 +59,8 @@ class ZmpAdmittanceNode(GraphNode):
         #: waits here and is sent once it is (a volatile reader misses what came before)
         self._pending: bytes | None = None
         self._matched = False
+        #: plan revisions received and not used yet, by number
+        self._revisions: dict[int, FootstepPlan] = {}
         self._com_enc = COM_COMMAND_LAYOUT.encoder()
         self._com = np.empty(len(COM_COMMAND_LAYOUT.names))
 
@@ -84,6 +88,11 @@ class ZmpAdmittanceNode(GraphNode):
             return
         self._try_tick()
 
+    def on_plan_revision(self, revision: int, plan: FootstepPlan) -> None:
+        if revision > self.stage.plan_revision:
+            self._revisions[revision] = plan
+            self._try_tick()
+
     def _try_tick(self) -> None:
         s, c = self._state, self._cmd
         if s is None or c is None or s.t != c.t:
@@ -91,9 +100,15 @@ class ZmpAdmittanceNode(GraphNode):
         tick = tick_of_seconds(s.t)
         if tick <= self._last_tick:
             return
+        plan = None
+        if c.plan_revision != self.stage.plan_revision:
+            plan = self._revisions.get(c.plan_revision)
+            if plan is None:  # its plan revision is on its way: this tick waits for it
+                return
+            self._revisions = {r: p for r, p in self._revisions.items() if r > c.plan_revision}
         self._last_tick = tick
         try:
-            wb = self.stage.update(s, c)
+            wb = self.stage.update(s, c, plan)
         except CpWalkingError as exc:
             self.get_logger().error(f"tick {tick}: whole-body update failed, no command: {exc}",
                                     throttle_duration_sec=1.0)

@@ -22,6 +22,7 @@ geometry_msgs/Point zmp_projected   # [m] p_d projected onto the support polygon
 float64 swing_phase                 # swing trajectory phase s in [0, 1]
 int32 segment                       # CP reference segment index
 int32 gait_step                     # step in progress (-1 standing or fallen)
+int32 plan_revision                 # revision of the footstep plan this tick uses (0: planner's)
 bool projected                      # the projection moved p_d
 uint8 gait_phase                    # PHASE_*
 uint8 support                       # SUPPORT_*: feet the plan lets carry the ZMP

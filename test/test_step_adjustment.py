@@ -1,0 +1,205 @@
+"""Step adjustment (issue 14, item 2): the closed forms of
+:mod:`cp_walking.core.control.step_adjustment`, the reach clamp, and pushed walks that need a
+step and get one, or do not and get none."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cp_walking.core.control.step_adjustment import (
+    adjust_step,
+    capturing_offset,
+    clamp_to_reach,
+    end_of_step_error,
+    translated,
+)
+from cp_walking.core.control.support_polygon import support_region
+from cp_walking.core.control.swing import retarget_offset
+from cp_walking.core.errors import PlanError
+from cp_walking.core.params import CONFIG_DIR
+from cp_walking.core.plan.footsteps import (
+    DEFAULT_LIMITS,
+    FootPose,
+    Footstep,
+    FootstepPlan,
+    load_plan,
+    validate_plan,
+)
+
+PAPER = CONFIG_DIR / "paper_plan.yaml"
+W = math.sqrt(9.81 / 0.85)
+
+
+def _integrate_error(e0: float, c: float, omega: float, tau: float, n: int = 20000) -> float:
+    """e_dot = omega (e - c) by explicit Euler (the CP dynamics (1) about the reference)."""
+    e, dt = e0, tau / n
+    for _ in range(n):
+        e += dt * omega * (e - c)
+    return e
+
+
+@pytest.mark.parametrize("e0,c,tau", [(0.05, 0.0, 0.3), (0.05, 0.03, 0.5), (-0.02, 0.01, 0.1)])
+def test_the_end_of_step_error_is_the_cp_dynamics_solution(e0: float, c: float,
+                                                           tau: float) -> None:
+    got = end_of_step_error((e0, 0.0), (c, 0.0), W, tau)[0]
+    assert got == pytest.approx(_integrate_error(e0, c, W, tau), rel=1e-3, abs=1e-6)
+
+
+def test_the_capturing_offset_ends_the_step_on_the_reference() -> None:
+    for tau in (0.05, 0.3, 0.8):
+        c = capturing_offset((0.04, -0.01), W, tau)
+        assert end_of_step_error((0.04, -0.01), c, W, tau) == pytest.approx((0.0, 0.0),
+                                                                            abs=1e-12)
+
+
+def _one_step_plan(side: str, target: FootPose, stance: FootPose) -> FootstepPlan:
+    """A plan whose one step puts the ``side`` foot at ``target`` next to ``stance``; the
+    ``side`` foot starts 0.2 m beside the stance foot, in its frame."""
+    sign = 1.0 if side == "left" else -1.0
+    start = FootPose(stance.x - sign * 0.2 * math.sin(stance.yaw),
+                     stance.y + sign * 0.2 * math.cos(stance.yaw), stance.yaw)
+    left, right = (start, stance) if side == "left" else (stance, start)
+    return FootstepPlan(left, right, (Footstep(side, target.x, target.y, target.yaw, 0.8),),
+                        0.8, 1.5)
+
+
+def test_a_clamped_footprint_is_within_the_reach_limits_and_never_crosses() -> None:
+    rng = np.random.default_rng(3)
+    clamped = 0
+    for _ in range(400):
+        side = str(rng.choice(["left", "right"]))
+        stance = FootPose(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)),
+                          float(rng.uniform(-math.pi, math.pi)))
+        yaw = stance.yaw + float(rng.uniform(-0.5, 0.5))
+        want = FootPose(stance.x + float(rng.uniform(-1, 1)),
+                        stance.y + float(rng.uniform(-1, 1)), yaw)
+        got, was_clamped = clamp_to_reach(side, stance, want)
+        clamped += was_clamped
+        # validate_plan's rules for the step next to its stance foot: raises if broken
+        validate_plan(_one_step_plan(side, got, stance))
+        if not was_clamped:
+            assert got == want
+    assert 100 < clamped < 400  # both cases were exercised
+
+
+def test_a_reachable_target_is_returned_unchanged() -> None:
+    stance = FootPose(0.2, -0.1)
+    target = FootPose(0.45, 0.1)
+    assert clamp_to_reach("left", stance, target) == (target, False)
+
+
+def test_inward_the_swing_foot_stops_beside_the_stance_foot() -> None:
+    stance = FootPose(0.2, -0.1)  # right foot; the left swings
+    got, clamped = clamp_to_reach("left", stance, FootPose(0.4, -0.3))
+    assert clamped
+    assert got.y - stance.y == pytest.approx(DEFAULT_LIMITS.min_lateral, abs=1e-8)
+    got, _ = clamp_to_reach("left", stance, FootPose(1.2, 0.1))
+    assert got.x - stance.x == pytest.approx(DEFAULT_LIMITS.max_dx, abs=1e-8)
+
+
+def _stance_region(stance: FootPose):
+    return support_region(None, (stance.x, stance.y, stance.yaw), 0.085, 0.035)
+
+
+def test_an_error_the_zmp_can_capture_moves_no_step() -> None:
+    plan = load_plan(PAPER)
+    stance = FootPose(0.2, -0.1)
+    region = _stance_region(stance)
+    assert adjust_step(plan, 1, stance, (0.0, 0.0), (0.2, -0.1), W, 0.4, region, 0.01) is None
+    # 2 cm ahead with 0.4 s to go: c = E e / (E - 1) = 2.7 cm, inside the 8.5 cm toe margin
+    assert adjust_step(plan, 1, stance, (0.02, 0.0), (0.2, -0.1), W, 0.4, region, 0.01) is None
+
+
+def test_an_error_beyond_the_sole_moves_the_step_and_the_rest_of_the_plan() -> None:
+    plan = load_plan(PAPER)
+    stance = FootPose(0.2, -0.1)
+    region = _stance_region(stance)
+    e, tau = (0.08, 0.0), 0.4  # c_req = E e / (E - 1) = 10.8 cm > 8.5 cm
+    adj = adjust_step(plan, 1, stance, e, (0.2, -0.1), W, tau, region, 0.01)
+    assert adj is not None and not adj.clamped
+    # the best ZMP is the toe edge: 8.5 cm ahead of the reference ZMP
+    assert adj.zmp == pytest.approx((0.285, -0.1))
+    delta = end_of_step_error(e, (0.085, 0.0), W, tau)
+    assert adj.offset == pytest.approx(delta)
+    assert adj.plan.steps[0] == plan.steps[0]
+    for old, new in zip(plan.steps[1:], adj.plan.steps[1:], strict=True):
+        assert (new.x - old.x, new.y - old.y) == pytest.approx(delta)
+        assert (new.side, new.yaw, new.duration) == (old.side, old.yaw, old.duration)
+    # a smaller move than the threshold is not made
+    assert adjust_step(plan, 1, stance, e, (0.2, -0.1), W, tau, region, 1.0) is None
+
+
+def test_a_huge_error_is_cut_at_the_reach_limit() -> None:
+    plan = load_plan(PAPER)
+    stance = FootPose(0.2, -0.1)
+    adj = adjust_step(plan, 1, stance, (0.5, 0.0), (0.2, -0.1), W, 0.4, _stance_region(stance),
+                      0.01)
+    assert adj is not None and adj.clamped
+    assert adj.plan.steps[1].x - stance.x == pytest.approx(DEFAULT_LIMITS.max_dx, abs=1e-8)
+
+
+def test_translated_keeps_the_earlier_steps_and_an_invalid_result_is_refused() -> None:
+    plan = load_plan(PAPER)
+    moved = translated(plan, 2, 0.0, 0.3)
+    assert moved.steps[:2] == plan.steps[:2]
+    with pytest.raises(PlanError):  # step 2 (right) would cross to the left foot's side
+        validate_plan(moved)
+
+
+def test_a_retarget_in_flight_is_continuous_and_complete() -> None:
+    for s0 in (0.0, 0.3, 0.8):
+        assert retarget_offset(s0, s0) == 0.0
+        assert retarget_offset(s0, 1.0) == 1.0
+        h = 1e-6
+        assert retarget_offset(s0, s0 + h) / h < 1e-6  # zero rate where it starts
+        assert (1.0 - retarget_offset(s0, 1.0 - h)) / h < 1e-6  # and at touch-down
+        s = np.linspace(s0, 1.0, 50)
+        r = [retarget_offset(s0, v) for v in s]
+        assert all(b >= a for a, b in zip(r, r[1:], strict=False))  # monotone
+
+
+# ----------------------------------------------------------------- pushed walks (MuJoCo)
+
+def _walk(force: float, adjust: bool):
+    from cp_walking.app.runner import run_walk
+    from sim_bridge.disturbance import Push
+
+    pushes = [Push((force, 0.0, 0.0), 0.1, at_step=1, at_phase="mid_single_support")] \
+        if force else []
+    return run_walk(load_plan(PAPER), "extended", pushes=pushes,
+                    overrides={"cp_controller": {"step_adjustment": adjust}})
+
+
+@pytest.mark.slow
+def test_undisturbed_the_adjustment_changes_nothing() -> None:
+    on, off = _walk(0.0, True), _walk(0.0, False)
+    assert on.metrics["plan_revisions"] == 0 and len(on.revisions) == 1
+    for col in on.log.data:
+        assert np.array_equal(on.log.column(col), off.log.column(col)), col
+
+
+@pytest.mark.slow
+def test_a_push_the_zmp_absorbs_gets_no_step() -> None:
+    """5 N s forward: the ZMP alone captures it (the walk survives without adjustment)."""
+    on, off = _walk(50.0, True), _walk(50.0, False)
+    assert not off.metrics["fell"]
+    assert on.metrics["plan_revisions"] == 0
+    assert np.array_equal(on.log.column("cp"), off.log.column("cp"))
+
+
+@pytest.mark.slow
+def test_a_push_that_needs_a_step_gets_one_and_survives() -> None:
+    """24 N s backward at mid single support of step 1 falls without adjustment; with it the
+    swinging left foot is moved back (in flight) and the walk goes on."""
+    on, off = _walk(-240.0, True), _walk(-240.0, False)
+    assert off.metrics["fell"]
+    assert not on.metrics["fell"] and on.metrics["steps_completed"] == 4
+    first = on.revisions[1].adjustment
+    assert first is not None and first.step == 1 and first.offset[0] < 0.0
+    for rev in on.revisions[1:]:
+        validate_plan(rev.plan)  # every revision is a valid plan: within the reach limits
+    final = on.revisions[-1].plan
+    assert final.steps[1].x < load_plan(PAPER).steps[1].x - 0.05
