@@ -203,3 +203,50 @@ def test_a_push_that_needs_a_step_gets_one_and_survives() -> None:
         validate_plan(rev.plan)  # every revision is a valid plan: within the reach limits
     final = on.revisions[-1].plan
     assert final.steps[1].x < load_plan(PAPER).steps[1].x - 0.05
+
+
+@pytest.mark.slow
+def test_plan_revisions_are_the_same_in_every_node_of_a_launch(tmp_path) -> None:
+    """One process per node, lockstep, a push that needs steps: every logged column equals
+    run_walk's (the ZMP node switched to each revision at the tick the CP controller did),
+    and the bag holds each revision once, stamped with the tick that decided it, with
+    run_walk's plan."""
+    from cp_walking.app.launch.graph import run_launch
+    from cp_walking.ros import messages as m
+    from cp_walking.ros.bags.reader import deserialize, iter_raw, open_bag
+    from sim_bridge.disturbance import Push
+
+    pushes = [Push((-240.0, 0.0, 0.0), 0.1, at_step=1, at_phase="mid_single_support")]
+    ref = _walk(-240.0, True)
+    bag = tmp_path / "bag"
+    res = run_launch(PAPER, "extended", "lockstep", 4.0, progress=False, isolated=True,
+                     pushes=pushes, record=str(bag))
+    assert res.log is not None, res.message
+    assert res.metrics["sim_bridge"]["timeouts"] == 0
+    n = res.log.n
+    assert n == 4000
+    for col in res.log.data:
+        assert np.array_equal(ref.log.column(col)[:n], res.log.column(col)), col
+    assert res.metrics["plan_revisions"] == ref.log.column("plan_revision")[n - 1] > 0
+    info = open_bag(bag)
+    revisions: dict[int, object] = {}
+    for raw in iter_raw(info, [m.resolve(m.FOOTSTEP_PLAN, "/")]):
+        msg = deserialize(raw)
+        if msg.revision > 0:
+            assert msg.revision not in revisions, "each revision is published once"
+            revisions[msg.revision] = msg
+    used = int(res.metrics["plan_revisions"])
+    assert set(range(1, used + 1)) <= set(revisions)
+    for r in range(1, used + 1):
+        want = ref.revisions[r]
+        msg = revisions[r]
+        assert m.plan_from_msg(msg) == want.plan
+        assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == round(want.t * 1e9)
+    # the bag reruns: the ZMP node fed the recorded revisions, the CP controller making its own
+    from cp_walking.app.rerun import rerun
+
+    for nodes in (["zmp_admittance_controller"], ["cp_controller"]):
+        out = rerun(info, nodes)
+        for topic, dev in out.topics.items():
+            assert dev.compared > 3900 and dev.max_dev == 0.0 and dev.missing == 0, \
+                (nodes, topic, dev)

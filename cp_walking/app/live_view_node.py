@@ -71,6 +71,7 @@ from cp_walking.ros.messages import (
 )
 from cp_walking.ros.ros_common import (
     LATCHED_QOS,
+    REVISIONS_QOS,
     KeyedThrottle,
     LeanLoop,
     LoopNode,
@@ -140,6 +141,7 @@ class LiveViewNode(LoopNode):
         self._states: list[bytes] = []  # serialized state messages since the last frame
         self._rows: dict[int, np.ndarray] = {}  # tick -> state row (the last few)
         self.plan: FootstepPlan | None = None
+        self.plan_revision = 0  # the revision of ``plan`` (step adjustments: > 0)
         self.fall: str = ""
         self._last = {"robot": -1, "error": -1, "points": -1}  # newest tick sent per kind
         self._footsteps_due = 0.0
@@ -171,7 +173,7 @@ class LiveViewNode(LoopNode):
             "cp": (CpCommand, CP_COMMAND, VIEW_QOS, self._keep("cp")),
             "state": (CpState, STATE, STATE_VIEW_QOS, self._states.append)}
         self._subs: dict[str, Subscription] = {}
-        self.create_subscription(FootstepPlanMsg, FOOTSTEP_PLAN, self._on_plan, LATCHED_QOS)
+        self.create_subscription(FootstepPlanMsg, FOOTSTEP_PLAN, self._on_plan, REVISIONS_QOS)
         self.create_subscription(String, FALL, self._on_fall, LATCHED_QOS)
         self.lean = LeanLoop(self, timeout_sec=0.1)
         self.lean.rebuild()
@@ -192,8 +194,9 @@ class LiveViewNode(LoopNode):
         except PlanError as exc:
             self._drop(FOOTSTEP_PLAN, f"malformed footstep plan ignored: {exc}")
             return
-        if plan != self.plan:
-            self.plan = plan
+        # the newest revision is shown (the planner re-publishes revision 0 every second)
+        if msg.revision >= self.plan_revision and plan != self.plan:
+            self.plan, self.plan_revision = plan, int(msg.revision)
             self._footsteps_due = 0.0
 
     def _on_fall(self, msg: String) -> None:

@@ -128,7 +128,13 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
         ros_env,
     )
     from cp_walking.core.params import DEFAULT_PARAMS_FILE
-    from cp_walking.ros.ros_common import GRAPH_QOS, LATCHED_QOS, SENSOR_QOS, LeanLoop, LoopNode
+    from cp_walking.ros.ros_common import (
+        GRAPH_QOS,
+        REVISIONS_QOS,
+        SENSOR_QOS,
+        LeanLoop,
+        LoopNode,
+    )
 
     ns = graph_namespace(info)  # the recorded graph's namespace: rerun there
     rel_inputs, rel_outputs = io_of(nodes)
@@ -143,9 +149,16 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
     feed: dict[int, list[RawMessage]] = {}
     recorded: dict[str, dict[int, np.ndarray]] = {t: {} for t in outputs}
     plan_raw = None
+    revisions: dict[int, list[RawMessage]] = {}  # plan revisions by tick (an input here)
     for raw in iter_raw(info, need):
         if raw.topic == plan_topic:
-            plan_raw = plan_raw or raw
+            revision = getattr(deserialize(raw), "revision", 0)
+            if revision == 0:
+                plan_raw = plan_raw or raw
+            elif "cp_controller" not in nodes:
+                # a step adjustment's plan revision, fed with the tick that decided it (the
+                # CP commands from the next tick on name it)
+                revisions.setdefault(tick_of(raw.topic, deserialize(raw)), []).append(raw)
             continue
         try:
             msg = deserialize(raw)
@@ -176,7 +189,7 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
     qos_in = {t: SENSOR_QOS if t in sensors else GRAPH_QOS for t in inputs}
     pubs = {t: node.create_publisher(msg_class(info.topics[t]), t, qos_in[t]) for t in inputs}
     plan_pub = node.create_publisher(msg_class(info.topics[plan_topic]), plan_topic,
-                                     LATCHED_QOS)
+                                     REVISIONS_QOS)
     got: dict[str, dict[int, np.ndarray]] = {t: {} for t in outputs}
     sub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -209,6 +222,8 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
             for k in ticks:
                 for raw in feed[k]:
                     pubs[raw.topic].publish(raw.data)
+                for raw in revisions.get(k, ()):
+                    plan_pub.publish(raw.data)
                 deadline = time.monotonic() + tick_timeout
                 while not all(k in got[t] for t in outputs):
                     lean.spin_once()
