@@ -8,14 +8,14 @@ give a bit-identical trajectory. MuJoCo's ground truth is read only for the log 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from cp_walking.app.evaluation.metrics import WalkLog, WalkLogger, walk_metrics
 from cp_walking.core.control_rate import control_period, is_control_tick
-from cp_walking.core.errors import EstimationError
+from cp_walking.core.errors import EstimationError, ParameterError
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.core.pipeline import STAGE_NODES, Stages
@@ -29,19 +29,41 @@ if TYPE_CHECKING:
 
 #: called once per logged tick with (tick, the simulation) before the step; it must only read
 FrameHook = Callable[[int, "BipedSim"], None]
+#: parameter overrides by node: typed values replacing the params file's (validated as it is)
+Overrides = Mapping[str, Mapping[str, Any]]
+#: the nodes whose sections the in-process walk reads, hence those ``overrides`` may name
+WALK_NODES = (*STAGE_NODES, "sim_bridge")
+
+
+def stage_overrides(controller: str | None = None,
+                    overrides: Overrides | None = None) -> dict[str, dict[str, Any]]:
+    """``overrides`` as plain dicts, with ``controller`` (when given) as the ``cp_controller``
+    section's CP law on top. ParameterError for a node the walk does not read."""
+    unknown = sorted(set(overrides or {}) - set(WALK_NODES))
+    if unknown:
+        raise ParameterError(f"overrides for unknown node(s) {unknown}; the walk reads "
+                             f"{list(WALK_NODES)}")
+    out = {node: dict(values) for node, values in (overrides or {}).items()}
+    if controller:
+        out.setdefault("cp_controller", {})["controller"] = controller
+    return out
 
 
 def build_stages(plan: FootstepPlan, params_file: str | Path = DEFAULT_PARAMS_FILE,
-                 controller: str | None = None, robot: RobotModel | None = None) -> Stages:
+                 controller: str | None = None, robot: RobotModel | None = None,
+                 overrides: Overrides | None = None) -> Stages:
     """Estimator, CP controller and whole-body stage from the nodes' sections of one params
     file, validated as the nodes validate them.
 
     ``controller`` (lip | extended) overrides the CP law of the ``cp_controller`` section and
-    nothing else: the estimator and the ZMP controller are the same for both laws."""
+    nothing else: the estimator and the ZMP controller are the same for both laws.
+    ``overrides`` (typed values by node, e.g. ``{"cp_controller": {"step_adjustment": True}}``)
+    replace the file's values and are validated with them (an unknown name or a bad value:
+    ParameterError); ``controller`` wins over an override of the law."""
     robot = robot or RobotModel.load()
+    merged = stage_overrides(controller, overrides)
     p = validate_graph(params_file, STAGE_NODES,
-                       {"cp_controller": {"controller": controller} if controller else {}},
-                       plan)
+                       {node: merged.get(node, {}) for node in STAGE_NODES}, plan)
     return Stages.from_params(robot, plan, p)
 
 
@@ -59,7 +81,7 @@ class WalkResult:
 def run_walk(plan: FootstepPlan, controller: str | None = "extended",
              params_file: str | Path = DEFAULT_PARAMS_FILE,
              extra_time: float = 0.5, frame_hook: FrameHook | None = None,
-             pushes: Sequence[Push] = ()) -> WalkResult:
+             pushes: Sequence[Push] = (), overrides: Overrides | None = None) -> WalkResult:
     """Walk ``plan`` in MuJoCo at 1 kHz with the CP law ``controller`` (None: the params
     file's); the simulated robot (its model error), its sensors and the fall height are the
     ``sim_bridge`` section's. ``frame_hook(tick, sim)`` (a video's
@@ -68,7 +90,9 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     (:class:`~sim_bridge.disturbance.Push`) act on the steps of their ticks
     (:func:`~sim_bridge.disturbance.resolve_push`; a gait phase on this plan's schedule);
     a bad push raises :class:`~sim_bridge.disturbance.PushError` before the walk.
-    Returns the log and metrics."""
+    ``overrides``: parameter values by node (:data:`WALK_NODES`) replacing the params file's,
+    validated as the nodes validate them (:func:`build_stages`). The walk stops at the first
+    tick of a ground-truth fall. Returns the log and metrics."""
     from sim_bridge.command_extrapolation import CommandHistory
     from sim_bridge.config import SIM_BRIDGE_PARAMS  # only needed here
     from sim_bridge.disturbance import PushSchedule, resolve_pushes
@@ -76,8 +100,11 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     from sim_bridge.sensor_frame import read_sensor_frame
     from sim_bridge.sensor_model import SensorModel, SensorModelConfig
 
-    stages = build_stages(plan, params_file, controller)
-    sim_p = load_node_params("sim_bridge", SIM_BRIDGE_PARAMS, params_file)
+    stages = build_stages(plan, params_file, controller, overrides=overrides)
+    sim_p = load_node_params("sim_bridge", SIM_BRIDGE_PARAMS, params_file)  # as written
+    sim_over = stage_overrides(None, overrides).get("sim_bridge")
+    if sim_over:
+        sim_p = load_node_params("sim_bridge", SIM_BRIDGE_PARAMS, params_file, sim_over)
     check_graph({"sim_bridge": sim_p})
     sensors = SensorModel(SensorModelConfig.from_params(sim_p))
     fall_height = sim_p["fall_height"]
