@@ -7,11 +7,15 @@ Units: m, s.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cp_walking.app.evaluation.metrics import WalkLog
 from cp_walking.core.plan.footsteps import FootPose, Footstep, FootstepPlan
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 
 def companion_paths(out: str | Path) -> tuple[Path, Path]:
@@ -62,27 +66,46 @@ def plot_top_view(log: WalkLog, plan: FootstepPlan, path: str | Path, title: str
                   sole: tuple[float, float] | None = None) -> None:
     """Top view: planned footholds (sole rectangles), CoM, measured CP and CP reference
     paths in the ground plane (x forward, y left)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(9, 5))
+    draw_top_view(ax, log, plan, sole)
+    ax.set_title(title or "footsteps and CoM/CP paths (top view)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def draw_footprints(ax: Axes, plan: FootstepPlan, sole: tuple[float, float] | None = None,
+                    ls: str = "-", label: str | None = None) -> None:
+    """The plan's footholds as sole rectangles [m] (``sole``: length x width, default the
+    robot's), left blue, right orange, numbered by step (L, R: the initial feet)."""
     from matplotlib.patches import Polygon
 
     from cp_walking.core.model.robot_model import read_foot_geometry
 
-    plt = _plt()
     if sole is None:
         foot = read_foot_geometry()
         sole = (foot.length, foot.width)
     half = np.array(sole) / 2
     corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * half
-    fig, ax = plt.subplots(figsize=(9, 5))
     feet: list[tuple[str, FootPose | Footstep]] = [("left", plan.initial_left),
                                                    ("right", plan.initial_right)]
     feet += [(s.side, s) for s in plan.steps]
     for i, (side, f) in enumerate(feet):
         c, s = np.cos(f.yaw), np.sin(f.yaw)
         pts = corners @ np.array([[c, s], [-s, c]]) + (f.x, f.y)
-        ax.add_patch(Polygon(pts, closed=True, fill=False, lw=1.0,
-                             ec="tab:blue" if side == "left" else "tab:orange"))
+        ax.add_patch(Polygon(pts, closed=True, fill=False, lw=1.0, ls=ls,
+                             ec="tab:blue" if side == "left" else "tab:orange",
+                             label=label if i == 0 else None))
         ax.annotate(str(i - 1) if i >= 2 else side[0].upper(), (f.x, f.y), fontsize=7,
                     ha="center", va="center")
+
+
+def draw_top_view(ax: Axes, log: WalkLog, plan: FootstepPlan,
+                  sole: tuple[float, float] | None = None) -> None:
+    """On ``ax``: the plan's footholds (:func:`draw_footprints`), the estimated CoM, the
+    measured CP and the CP reference xi_d paths [m] in the ground plane (x forward, y left)."""
+    draw_footprints(ax, plan, sole)
     ax.plot(*log.column("com")[:, :2].T, color="black", lw=1.0, label="CoM (estimated)")
     ax.plot(*log.column("cp").T, color="tab:pink", lw=1.0, label="CP measured")
     ax.plot(*log.column("xi_d").T, color="red", lw=1.0, ls="--", label="CP reference $\\xi_d$")
@@ -91,7 +114,3 @@ def plot_top_view(log: WalkLog, plan: FootstepPlan, path: str | Path, title: str
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title or "footsteps and CoM/CP paths (top view)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
