@@ -23,6 +23,7 @@ from cp_walking.core.plan.footsteps import FootstepPlan
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
     from sim_bridge.disturbance import TickPush
 
@@ -37,12 +38,12 @@ def push_impulse(push: TickPush, dt: float = 1e-3) -> float:
 
 def plot_recovery(log: WalkLog, plan: FootstepPlan, push: TickPush,
                   pelvis_xy: Sequence[float], path: str | Path, title: str = "",
-                  adapted: FootstepPlan | None = None, dt: float = 1e-3) -> None:
+                  adapted: FootstepPlan | None = None, dt: float = 1e-3) -> Figure:
     """Write a PNG of one pushed walk: ``log`` (its CP and xi_d), the planned footholds of
     ``plan`` and, when given and different, those of ``adapted`` (dashed: the plan after step
     adjustment; the walk log does not carry it yet, so callers pass None until it does), and
     ``push`` (ticks of ``dt`` [s]) as an arrow ending at ``pelvis_xy`` [m], the pelvis
-    position at the push's first tick."""
+    position at the push's first tick. Returns the (closed) figure, for inspection."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -76,6 +77,7 @@ def plot_recovery(log: WalkLog, plan: FootstepPlan, push: TickPush,
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return fig
 
 
 def _draw_push_arrow(ax: Axes, push: TickPush, pelvis_xy: Sequence[float],
