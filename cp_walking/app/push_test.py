@@ -364,7 +364,8 @@ def plot_recovery_walk(plan: FootstepPlan, combo: Combination, impulse: float,
     # once step adjustment publishes one
     plot_recovery(res.log, plan, push, pelvis.at(push.start), path, title=title or (
         f"{combo.law}, step adjustment {'on' if combo.step_adjustment else 'off'}: "
-        f"{impulse:g} N s {combo.direction} at {setup.when}"), adapted=None)
+        f"{impulse:g} N s {combo.direction} at {setup.when} (footprint {setup.step + 1})"),
+        adapted=None)
     return res.metrics
 
 
