@@ -143,10 +143,10 @@ def test_a_push_of_an_impulse_is_its_force_for_the_duration() -> None:
 
 
 def test_run_walk_overrides_are_validated_and_merged_with_the_law() -> None:
-    on = {"cp_controller": {"step_adjustment": True}}
-    cp = build_stages(PAPER, controller="lip", overrides=on).cp.config
-    assert cp.step_adjustment is True and cp.controller == "lip"
-    assert build_stages(PAPER).cp.config.step_adjustment is False  # the file's value
+    off = {"cp_controller": {"step_adjustment": False}}
+    cp = build_stages(PAPER, controller="lip", overrides=off).cp.config
+    assert cp.step_adjustment is False and cp.controller == "lip"
+    assert build_stages(PAPER).cp.config.step_adjustment is True  # the file's value
     for bad, msg in (({"cp_controller": {"step_adjustment": "yes"}}, "step_adjustment"),
                      ({"cp_controller": {"no_such_parameter": 1}}, "no_such_parameter"),
                      ({"footstep_planner": {"plan_file": "x"}}, "footstep_planner")):
