@@ -21,7 +21,8 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "sim_bridge", "sim_bridge.*"]),
-    package_data={f"{PACKAGE}.description": ["*.xml"]},
+    package_data={f"{PACKAGE}.description": ["robots/*/*.xml", "robots/*/*.yaml",
+                                                   "robots/*/*.urdf", "robots/*/LICENSE*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

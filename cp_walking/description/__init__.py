@@ -4,7 +4,7 @@ simulates it, pinocchio models it) and the names the rest of the package relies 
 from pathlib import Path
 
 #: the biped's MJCF
-MODEL_PATH = Path(__file__).resolve().parent / "biped.xml"
+MODEL_PATH = Path(__file__).resolve().parent / "robots" / "biped" / "biped.xml"
 SIDES: tuple[str, str] = ("left", "right")
 #: the leg joints in the MJCF's (and the commands') order
 JOINT_NAMES: tuple[str, ...] = tuple(
