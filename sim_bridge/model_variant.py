@@ -35,7 +35,9 @@ MODEL_ERROR_PARAMS = (
               "controller's model (model error)", default=1.0, minimum=0.9, maximum=1.1),
 )
 #: the body whose CoM carries the CoM offset
-TORSO = "torso"
+TORSO = "torso"  #: the package biped's upper body, floating base and sole bodies
+BASE = "pelvis"
+SOLES = ("left_sole", "right_sole")
 
 
 def _vec(text: str | None) -> list[float]:
@@ -68,14 +70,17 @@ class ModelError:
                 and self.length_scale == 1.0)
 
 
-def variant_mjcf(error: ModelError, path: str | Path = MODEL_PATH) -> str:
-    """The MJCF text of the robot at ``path`` with ``error`` applied."""
+def variant_mjcf(error: ModelError, path: str | Path = MODEL_PATH, base: str = BASE,
+                 torso_body: str = TORSO, soles: tuple[str, ...] = SOLES) -> str:
+    """The MJCF text of the robot at ``path`` with ``error`` applied; ``base``, ``torso_body``
+    and ``soles``: the robot YAML's floating base, upper body and sole bodies."""
     tree = ET.parse(path)
     root = tree.getroot()
-    pelvis = root.find(".//body[@name='pelvis']")
-    torso = root.find(f".//body[@name='{TORSO}']")
+    pelvis = root.find(f".//body[@name='{base}']")
+    torso = root.find(f".//body[@name='{torso_body}']")
     if pelvis is None or torso is None:
-        raise RobotModelError(f"{path}: the model error needs the bodies 'pelvis' and '{TORSO}'")
+        raise RobotModelError(f"{path}: the model error needs the bodies '{base}' and "
+                              f"'{torso_body}'")
     bodies = list(pelvis.iter("body"))
     inertials = [i for i in (b.find("inertial") for b in bodies) if i is not None]
     total = sum(float(i.get("mass", "0")) for i in inertials)
@@ -92,7 +97,7 @@ def variant_mjcf(error: ModelError, path: str | Path = MODEL_PATH) -> str:
         if s == 1.0 or body is pelvis or body is torso:
             continue
         body.set("pos", _fmt([v * s for v in _vec(body.get("pos"))]))
-        if inertial is not None and not body.get("name", "").endswith("_sole"):
+        if inertial is not None and body.get("name", "") not in soles:
             inertial.set("pos", _fmt([v * s for v in _vec(inertial.get("pos"))]))
         for geom in body.findall("geom"):
             if geom.get("fromto"):

@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 from cp_walking.core.errors import InputError, RobotModelError
 from cp_walking.description import JOINT_NAMES, SIDES
 from cp_walking.description import MODEL_PATH as DEFAULT_MODEL_PATH
+from cp_walking.description.robot import RobotDescription, RobotDescriptionError, load_robot
 from sim_bridge.model_variant import ModelError, variant_mjcf
 
 __all__ = ["DEFAULT_MODEL_PATH", "JOINT_NAMES", "SIDES", "BipedSim", "simulated_robot"]
@@ -37,45 +38,61 @@ def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
     return int(i)
 
 
-def sole_size(model: mujoco.MjModel) -> tuple[float, float]:
-    """(length, width) [m] of the sole box ``left_sole_geom`` of a compiled model (the video
+def robot_description(robot: RobotDescription | str | Path | None) -> RobotDescription:
+    """``robot`` as a description (a name or YAML path is loaded; None: the package's
+    biped); RobotModelError naming the file and field of a bad YAML."""
+    if isinstance(robot, RobotDescription):
+        return robot
+    try:
+        return load_robot(robot)
+    except RobotDescriptionError as exc:
+        raise RobotModelError(str(exc)) from None
+
+
+def sole_size(model: mujoco.MjModel,
+              robot: RobotDescription | str | None = None) -> tuple[float, float]:
+    """(length, width) [m] of the left sole box of a compiled model of ``robot`` (the video
     and the live view draw footprints of it); RobotModelError if it has none."""
-    g = _id(model, mujoco.mjtObj.mjOBJ_GEOM, "left_sole_geom")
+    name = robot_description(robot).feet["left"].sole_geom
+    g = _id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
     if int(model.geom_type[g]) != int(mujoco.mjtGeom.mjGEOM_BOX):
-        raise RobotModelError("'left_sole_geom' is not a box")
+        raise RobotModelError(f"'{name}' is not a box")
     return 2.0 * float(model.geom_size[g][0]), 2.0 * float(model.geom_size[g][1])
 
 
 class BipedSim:
-    """MuJoCo simulation of the biped with name-based, preallocated accessors."""
+    """MuJoCo simulation of a biped with name-based, preallocated accessors."""
 
-    def __init__(self, model_path: str | Path = DEFAULT_MODEL_PATH,
-                 xml: str | None = None) -> None:
-        """The robot of the MJCF file ``model_path``, or of the MJCF text ``xml`` if given."""
+    def __init__(self, model_path: str | Path | None = None, xml: str | None = None,
+                 robot: RobotDescription | str | None = None) -> None:
+        """``robot`` (a description, name or YAML path; None: the package's biped) simulated
+        from its MJCF, the MJCF file ``model_path`` or the MJCF text ``xml``, with the names
+        of its YAML."""
+        desc = self.robot = robot_description(robot)
         self.model = (mujoco.MjModel.from_xml_string(xml) if xml is not None
-                      else mujoco.MjModel.from_xml_path(str(model_path)))
+                      else mujoco.MjModel.from_xml_path(str(model_path or desc.model_path)))
         self.data = mujoco.MjData(self.model)
         m = self.model
         J = mujoco.mjtObj
-        jids = [_id(m, J.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+        names = desc.joints
+        jids = [_id(m, J.mjOBJ_JOINT, n) for n in names]
         self._qadr = np.array([m.jnt_qposadr[j] for j in jids])
         self._vadr = np.array([m.jnt_dofadr[j] for j in jids])
         if not np.array_equal(self._qadr, np.arange(7, 19)):
             raise RobotModelError("joint qpos layout differs from (free base, 12 joints)")
-        self._act = np.array([_id(m, J.mjOBJ_ACTUATOR, n) for n in JOINT_NAMES])
+        self._act = np.array([_id(m, J.mjOBJ_ACTUATOR, n) for n in names])
         if not np.array_equal(self._act, np.arange(12)):
-            raise RobotModelError("actuator order differs from JOINT_NAMES")
-        self._base_body = _id(m, J.mjOBJ_BODY, "pelvis")
-        self._imu = tuple(_sensor_slice(m, n) for n in ("imu_quat", "imu_gyro", "imu_acc"))
-        self._enc_q = np.array([_sensor_slice(m, f"{n}_pos").start for n in JOINT_NAMES])
-        self._enc_dq = np.array([_sensor_slice(m, f"{n}_vel").start for n in JOINT_NAMES])
-        self._ft = {
-            s: (_sensor_slice(m, f"{s}_foot_ft_force"), _sensor_slice(m, f"{s}_foot_ft_torque"))
-            for s in SIDES
-        }
-        self._ft_site = {s: _id(m, J.mjOBJ_SITE, f"{s}_foot_ft_site") for s in SIDES}
-        self._sole_site = {s: _id(m, J.mjOBJ_SITE, f"{s}_sole_site") for s in SIDES}
-        self._sole_geom = {s: _id(m, J.mjOBJ_GEOM, f"{s}_sole_geom") for s in SIDES}
+            raise RobotModelError(f"actuator order differs from the joints of {desc.path}")
+        self._base_body = _id(m, J.mjOBJ_BODY, desc.base_body)
+        self._imu = tuple(_sensor_slice(m, n) for n in desc.imu_sensors)
+        self._enc_q = np.array([_sensor_slice(m, desc.encoder(n)[0]).start for n in names])
+        self._enc_dq = np.array([_sensor_slice(m, desc.encoder(n)[1]).start for n in names])
+        feet = desc.feet
+        self._ft = {s: (_sensor_slice(m, feet[s].force), _sensor_slice(m, feet[s].torque))
+                    for s in SIDES}
+        self._ft_site = {s: _id(m, J.mjOBJ_SITE, feet[s].ft_site) for s in SIDES}
+        self._sole_site = {s: _id(m, J.mjOBJ_SITE, feet[s].sole_site) for s in SIDES}
+        self._sole_geom = {s: _id(m, J.mjOBJ_GEOM, feet[s].sole_geom) for s in SIDES}
         self._floor = _id(m, J.mjOBJ_GEOM, "floor")
         #: geoms allowed to touch the floor (the soles)
         self._may_touch_floor = frozenset(self._sole_geom.values())
@@ -248,8 +265,15 @@ class BipedSim:
         return total
 
 
-def simulated_robot(params: Mapping[str, Any]) -> BipedSim:
-    """The simulated robot of the validated ``sim_bridge`` parameters: ``biped.xml``, or its
-    variant with the model error of :mod:`sim_bridge.model_variant`."""
+def simulated_robot(params: Mapping[str, Any],
+                    robot: RobotDescription | str | None = None) -> BipedSim:
+    """The simulated ``robot`` (None: the package's biped) of the validated ``sim_bridge``
+    parameters: its MJCF, or the variant with the model error of
+    :mod:`sim_bridge.model_variant`."""
+    desc = robot_description(robot)
     error = ModelError.from_params(params)
-    return BipedSim() if error.is_identity else BipedSim(xml=variant_mjcf(error))
+    if error.is_identity:
+        return BipedSim(robot=desc)
+    xml = variant_mjcf(error, desc.model_path, desc.base_body, desc.torso_body,
+                       tuple(desc.feet[s].sole_body for s in SIDES))
+    return BipedSim(xml=xml, robot=desc)

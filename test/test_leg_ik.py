@@ -138,4 +138,4 @@ def test_other_leg_layout_is_refused(tmp_path):
     path = tmp_path / "biped.xml"
     path.write_text(xml.replace(knee, '<joint name="left_knee" axis="1 0 0"'))
     with pytest.raises(ValueError, match="left_knee is JointModelRX, needs JointModelRY"):
-        ClosedFormIK(RobotModel.load(path))
+        ClosedFormIK(RobotModel.load(model_path=path))

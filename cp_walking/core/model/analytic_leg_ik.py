@@ -29,7 +29,6 @@ from cp_walking.core.model.dls_ik import UNREACHABLE, IKResult, pose_residual, r
 from cp_walking.core.model.robot_model import N_JOINTS, SIDES, RobotModel
 from cp_walking.core.validation import require_finite, require_positive
 
-_LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 _LEG_AXES = ("RZ", "RX", "RY", "RY", "RY", "RX")
 _EPS = 1e-12  # m: placement offsets below this count as zero
 
@@ -51,30 +50,29 @@ class LegGeometry:
         """Read and check one leg's layout; ``ValueError`` names what does not fit the closed
         form (axis order, offsets, or the sole frame)."""
         m = robot.model
-        ids = [m.getJointId(f"{side}_{j}") for j in _LEG_JOINTS]
+        leg = robot.description.leg(side)  # hip yaw .. ankle roll (the robot YAML's names)
+        ids = [m.getJointId(n) for n in leg]
         offsets = []
-        for name, axis, jid in zip(_LEG_JOINTS, _LEG_AXES, ids, strict=True):
+        for name, axis, jid in zip(leg, _LEG_AXES, ids, strict=True):
             shortname = m.joints[jid].shortname()
             if shortname != f"JointModel{axis}":
-                raise RobotModelError(f"closed-form IK: {side}_{name} is {shortname}, needs "
+                raise RobotModelError(f"closed-form IK: {name} is {shortname}, needs "
                                  f"JointModel{axis}")
             placement = m.jointPlacements[jid]
             if not np.allclose(placement.rotation, np.eye(3), atol=_EPS):
-                raise RobotModelError(f"closed-form IK: {side}_{name} placement is rotated")
+                raise RobotModelError(f"closed-form IK: {name} placement is rotated")
             offsets.append(placement.translation.copy())
         if m.parents[ids[0]] != 1:
-            raise RobotModelError(f"closed-form IK: {side}_hip_yaw must hang from the root joint")
+            raise RobotModelError(f"closed-form IK: {leg[0]} must hang from the root joint")
         sole = m.frames[robot.sole_frame[side]]
         if sole.parentJoint != ids[-1] or not np.allclose(sole.placement.rotation, np.eye(3),
                                                           atol=_EPS):
             raise RobotModelError(f"closed-form IK: the {side} sole frame must sit unrotated on "
-                             f"{side}_ankle_roll")
-        for name, off in ((f"{side}_{n}", offsets[i]) for i, n in ((1, "hip_roll"),
-                                                                   (2, "hip_pitch"),
-                                                                   (5, "ankle_roll"))):
+                             f"{leg[5]}")
+        for name, off in ((leg[i], offsets[i]) for i in (1, 2, 5)):
             if np.linalg.norm(off) > _EPS:
                 raise RobotModelError(f"closed-form IK: {name} is offset from the previous axis")
-        for name, off in ((f"{side}_knee", offsets[3]), (f"{side}_ankle_pitch", offsets[4]),
+        for name, off in ((leg[3], offsets[3]), (leg[4], offsets[4]),
                           (f"{side} sole frame", sole.placement.translation)):
             if abs(off[0]) > _EPS or abs(off[1]) > _EPS or not off[2] < 0.0:
                 raise RobotModelError(f"closed-form IK: {name} must lie straight below the "

@@ -100,7 +100,7 @@ def pose_residual(robot: RobotModel, data: pin.Data, q: NDArray[np.float64],
     out = np.zeros(NV)
     com = pin.centerOfMass(robot.model, data, q, False)
     _fill_task_errors(robot.model, data, (robot.sole_frame["left"], robot.sole_frame["right"],
-                                          robot.model.getFrameId("pelvis")), targets, com,
+                                          robot.base_frame), targets, com,
                       com_des, out)
     return out
 
@@ -135,7 +135,7 @@ class WholeBodyIK:
         tr = require_positive("tol_rot", tol_rot) / _SQRT3
         m = robot.model
         self._data = m.createData()  # own workspace: FK helpers may share robot.data
-        self._pelvis = m.getFrameId("pelvis")
+        self._pelvis = robot.base_frame
         self._sole_l = robot.sole_frame["left"]
         self._sole_r = robot.sole_frame["right"]
         self._frames = (self._sole_l, self._sole_r, self._pelvis)
@@ -154,7 +154,8 @@ class WholeBodyIK:
         self._hi = m.upperPositionLimit.copy()
         self._lo[:7] = -np.inf
         self._hi[:7] = np.inf
-        self._knee_q = [m.joints[m.getJointId(f"{s}_knee")].idx_q for s in SIDES]
+        self._knee_q = [m.joints[m.getJointId(robot.description.leg(s)[3])].idx_q
+                        for s in SIDES]
 
     def _errors(self, com: NDArray[np.float64], com_des: NDArray[np.float64]) -> None:
         """Fill ``self._e`` (18,) with the task errors; data must hold the FK at q."""

@@ -21,6 +21,12 @@ from cp_walking.core.constants import GRAVITY
 from cp_walking.core.errors import RobotModelError
 from cp_walking.core.validation import require_finite
 from cp_walking.description import JOINT_NAMES, MODEL_PATH, SIDES
+from cp_walking.description.robot import (
+    FootNames,
+    RobotDescription,
+    RobotDescriptionError,
+    load_robot,
+)
 
 N_JOINTS = len(JOINT_NAMES)
 
@@ -49,17 +55,21 @@ def _vec(elem: ET.Element, attr: str, default: str) -> NDArray[np.float64]:
     return np.array([float(v) for v in elem.get(attr, default).split()])
 
 
-def read_foot_geometry(path: str | Path = DEFAULT_MODEL_PATH, side: str = "left") -> FootGeometry:
-    """Parse the ``{side}_sole`` body of the MJCF: sole box, sensor site, sole inertial."""
+def read_foot_geometry(path: str | Path = DEFAULT_MODEL_PATH, side: str = "left",
+                       names: FootNames | None = None) -> FootGeometry:
+    """Parse the sole body of the MJCF (``names``: the robot YAML's for this foot; default the
+    package's biped): sole box, sensor site, sole inertial."""
+    n = names or load_robot().feet[side]
     root = ET.parse(path).getroot()
-    body = root.find(f".//body[@name='{side}_sole']")
+    body = root.find(f".//body[@name='{n.sole_body}']")
     if body is None:
-        raise RobotModelError(f"no body '{side}_sole' in {path}")
-    geom = body.find(f"geom[@name='{side}_sole_geom']")
-    site = body.find(f"site[@name='{side}_foot_ft_site']")
+        raise RobotModelError(f"no body '{n.sole_body}' in {path}")
+    geom = body.find(f"geom[@name='{n.sole_geom}']")
+    site = body.find(f"site[@name='{n.ft_site}']")
     inertial = body.find("inertial")
     if geom is None or site is None or inertial is None:
-        raise RobotModelError(f"'{side}_sole' needs a sole geom, the F/T site and an inertial")
+        raise RobotModelError(f"'{n.sole_body}' needs the sole geom '{n.sole_geom}', the F/T "
+                              f"site '{n.ft_site}' and an inertial")
     size = geom.get("size")
     if size is None:  # size from the geom's default class
         cls = geom.get("class", "main")
@@ -125,8 +135,9 @@ def pin_q(
 
 @dataclass(frozen=True)
 class RobotModel:
-    """pinocchio model + data of the biped, the ids of the frames the controller needs, and the
-    physical constants every stage takes from here: mass, g and the nominal CoM height."""
+    """pinocchio model + data of the robot, the ids of the frames the controller needs, and the
+    physical constants every stage takes from here: mass, g and the nominal CoM height;
+    ``description``: the robot's YAML (:mod:`cp_walking.description.robot`)."""
 
     model: pin.Model
     data: pin.Data
@@ -142,15 +153,27 @@ class RobotModel:
     gravity: float
     #: [m] CoM height of the standing posture and of walking without a height profile
     nominal_com_height: float
+    description: RobotDescription
+    #: the floating base's frame (the pelvis: the IK keeps it level)
+    base_frame: int
 
     @staticmethod
-    def load(path: str | Path = DEFAULT_MODEL_PATH) -> RobotModel:
-        """Build the free-flyer model from the MJCF at ``path`` and check the joint order."""
+    def load(robot: RobotDescription | str | Path | None = None, *,
+             model_path: str | Path | None = None) -> RobotModel:
+        """Build the free-flyer model of ``robot`` (a description, a robot name or YAML path;
+        None: the package's biped) from its MJCF, or from the MJCF at ``model_path`` with
+        the robot's names, and check the joint order."""
+        try:
+            desc = robot if isinstance(robot, RobotDescription) else load_robot(robot)
+        except RobotDescriptionError as exc:
+            raise RobotModelError(str(exc)) from None
+        path = Path(model_path) if model_path is not None else desc.model_path
         model = pin.buildModelFromMJCF(str(path))
         names = tuple(model.names[2:])
-        if model.nq != 7 + N_JOINTS or names != JOINT_NAMES:
-            raise RobotModelError(f"unexpected joint layout in {path}: nq={model.nq}, {names}")
-        idx = [model.joints[model.getJointId(n)].idx_q for n in JOINT_NAMES]
+        if model.nq != 7 + N_JOINTS or names != desc.joints:
+            raise RobotModelError(f"unexpected joint layout in {path}: nq={model.nq}, {names}, "
+                                  f"the robot YAML {desc.path} lists {list(desc.joints)}")
+        idx = [model.joints[model.getJointId(n)].idx_q for n in desc.joints]
         if idx != list(range(7, 7 + N_JOINTS)):
             raise RobotModelError("pinocchio joint order differs from the MuJoCo qpos order")
 
@@ -165,12 +188,14 @@ class RobotModel:
             data=model.createData(),
             mass=float(pin.computeTotalMass(model)),
             joint_names=names,
-            sole_frame={s: fid(f"{s}_sole_site") for s in SIDES},
-            sensor_frame={s: fid(f"{s}_foot_ft_site") for s in SIDES},
-            imu_frame=fid("imu_site"),
-            foot=read_foot_geometry(path),
+            sole_frame={s: fid(desc.feet[s].sole_site) for s in SIDES},
+            sensor_frame={s: fid(desc.feet[s].ft_site) for s in SIDES},
+            imu_frame=fid(desc.imu_site),
+            foot=read_foot_geometry(path, "left", desc.feet["left"]),
             q_lower=np.array(model.lowerPositionLimit[7:]),
             q_upper=np.array(model.upperPositionLimit[7:]),
             gravity=g,
             nominal_com_height=com_height,
+            description=desc,
+            base_frame=fid(desc.base_body),
         )
