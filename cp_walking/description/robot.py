@@ -5,6 +5,10 @@ in the model, so nothing robot-specific stays in code::
 
     robot:
       model: biped.xml                 # MJCF, relative to the YAML (MuJoCo and pinocchio)
+      model_builder: build_mjcf.py     # optional: a Python file next to the YAML whose
+                                       # build_model(cache_dir) returns the MJCF path (a model
+                                       # made on the user's machine, e.g. from a URDF of an
+                                       # installed package that may not be redistributed)
       joints: [left_hip_yaw, ...]      # the 12 leg joints, the commands' order: the left leg
                                        # hip yaw, hip roll, hip pitch, knee, ankle pitch,
                                        # ankle roll, then the right leg
@@ -28,6 +32,8 @@ The mass, the inertias, the sole size, the joint ranges and the nominal CoM heig
 
 from __future__ import annotations
 
+import importlib.util
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,8 +46,8 @@ DEFAULT_ROBOT = "biped"
 SIDES: tuple[str, str] = ("left", "right")
 _FOOT_KEYS = ("sole_body", "sole_geom", "ft_site", "sole_site", "force", "torque")
 _IMU_KEYS = ("site", "quat", "gyro", "accelerometer")
-_KEYS = ("model", "joints", "base_body", "torso_body", "imu", "feet", "encoders", "reach",
-         "parameters")
+_KEYS = ("model", "model_builder", "joints", "base_body", "torso_body", "imu", "feet",
+         "encoders", "reach", "parameters")
 
 
 class RobotDescriptionError(ValueError):
@@ -121,6 +127,29 @@ def _mapping(where: str, v: Any, keys: tuple[str, ...] | None = None) -> Mapping
     return v
 
 
+#: where model builders put what they make (``<cache>/<robot name>/``)
+CACHE_DIR = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "cp_walking" / \
+    "robots"
+
+
+def _built_model(builder: Path, name: str, where: str) -> Path:
+    """The MJCF that ``builder``'s ``build_model(cache_dir)`` makes (it caches it)."""
+    if not builder.is_file():
+        raise RobotDescriptionError(f"{where} field 'model_builder': no file {builder}")
+    spec = importlib.util.spec_from_file_location(f"cp_walking_robot_builder_{name}", builder)
+    if spec is None or spec.loader is None:
+        raise RobotDescriptionError(f"{where} field 'model_builder': cannot import {builder}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    build = getattr(module, "build_model", None)
+    if not callable(build):
+        raise RobotDescriptionError(f"{where} field 'model_builder': {builder} has no "
+                                    "build_model(cache_dir) function")
+    cache = CACHE_DIR / name
+    cache.mkdir(parents=True, exist_ok=True)
+    return Path(build(cache))
+
+
 def load_robot(name_or_path: str | Path | None = None) -> RobotDescription:
     """The robot of a name or YAML path (module docstring); RobotDescriptionError naming
     the file and the field if it is unusable (the model file must exist)."""
@@ -138,7 +167,11 @@ def load_robot(name_or_path: str | Path | None = None) -> RobotDescription:
         raise RobotDescriptionError(f"{path} 'robot': unknown fields {extra} (fields: "
                                     f"{list(_KEYS)})")
     where = f"{path} 'robot'"
-    model = path.parent / _str(where, d, "model")
+    name = path.parent.name if path.name == "robot.yaml" else path.stem
+    if "model_builder" in d:
+        model = _built_model(path.parent / _str(where, d, "model_builder"), name, where)
+    else:
+        model = path.parent / _str(where, d, "model")
     if not model.is_file():
         raise RobotDescriptionError(f"{where} field 'model': no file {model}")
     joints = d.get("joints")
@@ -166,7 +199,6 @@ def load_robot(name_or_path: str | Path | None = None) -> RobotDescription:
     params = _mapping(f"{where} 'parameters'", d.get("parameters", {}))
     for node, values in params.items():
         _mapping(f"{where} 'parameters' '{node}'", values)
-    name = path.parent.name if path.name == "robot.yaml" else path.stem
     return RobotDescription(
         name=name, path=path, model_path=model, joints=tuple(joints),
         base_body=_str(where, d, "base_body"), torso_body=_str(where, d, "torso_body"),
