@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from cp_walking.core.control_rate import CONTROL_RATE_PARAM, SENSOR_RATE_PARAM
 from cp_walking.core.params import ParamSpec
-from cp_walking.description import JOINT_NAMES
 from sim_bridge.model_variant import MODEL_ERROR_PARAMS
 from sim_bridge.sensor_model import SENSOR_PARAMS
 
@@ -39,8 +38,8 @@ SIM_BRIDGE_PARAMS = (
     ParamSpec("observers", "str_list", "nodes (by name) that must subscribe to "
               "/sim/ground_truth before tick 0 (the launcher sets itself and its recorder); "
               "another subscriber does not count; [''] = none", default=[""]),
-    ParamSpec("joints", "str_list", "joint order of the position command", default=list(
-        JOINT_NAMES)),
+    ParamSpec("joints", "str_list", "joint order of the position command; [''] = the robot "
+              "YAML's order", default=[""]),
     ParamSpec("clock_rate", "float", "publication rate of /clock [Hz] of sim time (as Gazebo's "
               "publish_rate); control nodes read time from the message stamps; 1000.0 = every "
               "tick", default=100.0, minimum=1.0, maximum=10000.0),

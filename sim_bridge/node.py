@@ -39,7 +39,6 @@ from std_msgs.msg import Float64MultiArray
 
 from cp_walking.core.control_rate import control_period, is_control_tick, sensor_period
 from cp_walking.core.errors import InputError, ParameterError
-from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.pipeline import initial_configuration
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
@@ -79,7 +78,7 @@ from sim_bridge.disturbance import (
     parse_push,
     resolve_push,
 )
-from sim_bridge.physics import JOINT_NAMES, simulated_robot
+from sim_bridge.physics import simulated_robot
 from sim_bridge.sensor_frame import read_sensor_frame
 from sim_bridge.sensor_model import SensorModel, SensorModelConfig
 
@@ -104,8 +103,8 @@ class SimBridgeNode(GraphNode):
         super().__init__("sim_bridge", SIM_BRIDGE_PARAMS)
         p = self.params
         check_graph({"sim_bridge": p})  # joints, rate, model error
-        self._cmd_order = joint_order(p["joints"], JOINT_NAMES)  # q = data[order]
-        self.sim = simulated_robot(p)
+        self._cmd_order = joint_order(p["joints"], self.robot.joints)  # q = data[order]
+        self.sim = simulated_robot(p, self.robot)
         self.pushes = PushSchedule(self._param_pushes())
         self._push_msg = WrenchStamped()
         self.k = 0
@@ -127,7 +126,7 @@ class SimBridgeNode(GraphNode):
         self._clock_msg = Clock()  # (not _clock: that is rclpy's Node clock)
 
     def on_plan(self, plan: FootstepPlan) -> None:
-        q0 = initial_configuration(RobotModel.load(), plan)
+        q0 = initial_configuration(self.robot_model, plan)
         self.sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
         # lockstep steps on the tick's own command, or holds it on a timeout: no extrapolation,
         # unless the control runs slower than the physics (then as in real time, in between)
@@ -138,7 +137,7 @@ class SimBridgeNode(GraphNode):
                                        if self.params["mode"] == REALTIME or self._period > 1
                                        else 0)
         self.sensors = SensorModel(SensorModelConfig.from_params(self.params))
-        self.msgs = RawSensorMessages(JOINT_NAMES)
+        self.msgs = RawSensorMessages(self.robot.joints)
         self.p_clock = self.create_publisher(Clock, CLOCK, SENSOR_PUB_QOS)
         self.p_js = self.create_publisher(JointState, JOINT_STATES, SENSOR_PUB_QOS)
         self.p_imu = self.create_publisher(Imu, IMU, SENSOR_PUB_QOS)
@@ -221,10 +220,10 @@ class SimBridgeNode(GraphNode):
                       throttle_duration_sec=1.0)
             return
         data = np.array(values, dtype=float)
-        if data.shape != (len(JOINT_NAMES),):
+        if data.shape != (len(self.robot.joints),):
             self.stats["rejected"] += 1
             log.error(f"command for tick {tick} rejected: {data.size} values, expected "
-                      f"{len(JOINT_NAMES)} (parameter 'joints'); holding the last valid "
+                      f"{len(self.robot.joints)} (parameter 'joints'); holding the last valid "
                       "command", throttle_duration_sec=1.0)
             return
         if np.all(np.isnan(data)):

@@ -19,9 +19,15 @@ from typing import Any
 
 from cp_walking.core.control_rate import control_period, sensor_period
 from cp_walking.core.errors import ParameterError, PlanError
-from cp_walking.core.model.robot_model import DEFAULT_MODEL_PATH, JOINT_NAMES
+from cp_walking.core.model.robot_model import DEFAULT_MODEL_PATH
 from cp_walking.core.params import CONFIG_DIR, DEFAULT_PARAMS_FILE, ParamSpec, load_node_params
 from cp_walking.core.plan.footsteps import FootstepPlan, load_plan
+from cp_walking.description.robot import (
+    DEFAULT_ROBOT,
+    RobotDescription,
+    RobotDescriptionError,
+    load_robot,
+)
 
 FOOTSTEP_PLANNER_PARAMS = (
     ParamSpec("plan_file", "str", "footstep plan YAML; empty = the package's "
@@ -31,8 +37,15 @@ FOOTSTEP_PLANNER_PARAMS = (
 )
 #: the zmp_admittance_controller's command order (as ros2_control's forward controller's)
 JOINTS_PARAM = ParamSpec("joints", "str_list", "joint order of the position command (as the "
-                         "ros2_control forward_command_controller 'joints')",
-                         default=list(JOINT_NAMES))
+                         "ros2_control forward_command_controller 'joints'); [''] = the "
+                         "robot YAML's order", default=[""])
+#: every graph node's robot (:mod:`cp_walking.description.robot`)
+ROBOT_PARAM = ParamSpec("robot", "str", "the robot: a name of the package's "
+                        "cp_walking/description/robots/ or the path of a robot YAML",
+                        default=DEFAULT_ROBOT)
+#: the nodes that have a ``robot`` parameter
+ROBOT_NODES = ("footstep_planner", "state_estimator", "cp_controller",
+               "zmp_admittance_controller", "sim_bridge")
 #: the gait timing that the CP controller and the ZMP controller must share
 SHARED_GAIT_PARAMS = ("walk_start_time", "min_double_support")
 
@@ -44,11 +57,34 @@ def node_params() -> dict[str, tuple[ParamSpec, ...]]:
     from cp_walking.core.estimation.state_estimation import STATE_ESTIMATOR_PARAMS
     from sim_bridge.config import SIM_BRIDGE_PARAMS
 
-    return {"footstep_planner": FOOTSTEP_PLANNER_PARAMS,
-            "state_estimator": STATE_ESTIMATOR_PARAMS,
-            "cp_controller": CP_CONTROLLER_PARAMS,
-            "zmp_admittance_controller": (*WHOLE_BODY_PARAMS, JOINTS_PARAM),
-            "sim_bridge": SIM_BRIDGE_PARAMS}
+    return {"footstep_planner": (*FOOTSTEP_PLANNER_PARAMS, ROBOT_PARAM),
+            "state_estimator": (*STATE_ESTIMATOR_PARAMS, ROBOT_PARAM),
+            "cp_controller": (*CP_CONTROLLER_PARAMS, ROBOT_PARAM),
+            "zmp_admittance_controller": (*WHOLE_BODY_PARAMS, JOINTS_PARAM, ROBOT_PARAM),
+            "sim_bridge": (*SIM_BRIDGE_PARAMS, ROBOT_PARAM)}
+
+
+def node_robot(node: str, values: Mapping[str, Any]) -> RobotDescription:
+    """The robot of a node's validated parameters; ParameterError naming the node and the
+    ``robot`` value if its YAML is unusable."""
+    try:
+        return load_robot(values.get("robot", DEFAULT_ROBOT))
+    except RobotDescriptionError as exc:
+        raise ParameterError(f"node '{node}': parameter 'robot' = {values.get('robot')!r}: "
+                             f"{exc}") from None
+
+
+def robot_values(node: str, specs: tuple[ParamSpec, ...], values: Mapping[str, Any],
+                 robot: RobotDescription) -> dict[str, Any]:
+    """``values`` with the robot YAML's ``parameters`` for ``node`` on top (validated as the
+    node's), and an empty ``joints`` replaced by the robot's joint order."""
+    from cp_walking.core.params import validate_params
+
+    own = dict(robot.parameters.get(node, {}))
+    out = validate_params(node, specs, {**values, **own}) if own else dict(values)
+    if "joints" in out and out["joints"] in ([], [""]):
+        out["joints"] = list(robot.joints)
+    return out
 
 
 def plan_path(planner: Mapping[str, Any]) -> Path:
@@ -66,11 +102,13 @@ def load_planner_plan(planner: Mapping[str, Any]) -> FootstepPlan:
                              f"invalid plan: {exc}") from None
 
 
-def check_joints(node: str, names: list[str]) -> None:
-    """ParameterError unless ``names`` is a permutation of the robot's joints."""
-    if sorted(names) != sorted(JOINT_NAMES) or len(set(names)) != len(names):
+def check_joints(node: str, names: list[str], robot: RobotDescription | None = None) -> None:
+    """ParameterError unless ``names`` is a permutation of the robot's joints (None: the
+    package's biped)."""
+    joints = (robot or load_robot()).joints
+    if sorted(names) != sorted(joints) or len(set(names)) != len(names):
         raise ParameterError(f"node '{node}': parameter 'joints' = {names}: not a permutation "
-                             f"of the robot's joints {list(JOINT_NAMES)}")
+                             f"of the robot's joints {list(joints)}")
 
 
 def model_timestep(path: str | Path = DEFAULT_MODEL_PATH) -> float:
@@ -91,10 +129,15 @@ def check_graph(params: Mapping[str, Mapping[str, Any]],
                 plan: FootstepPlan | None = None) -> None:
     """The checks across parameters and nodes of one graph (``params``: validated values by
     node name; the nodes absent are skipped). ParameterError naming node and parameter."""
-    if "zmp_admittance_controller" in params and "joints" in params["zmp_admittance_controller"]:
-        check_joints("zmp_admittance_controller", params["zmp_admittance_controller"]["joints"])
+    robots = {node: load_robot(v.get("robot", DEFAULT_ROBOT)) for node, v in params.items()
+              if node in ROBOT_NODES}
+    if len({r.path for r in robots.values()}) > 1:
+        raise ParameterError("parameter 'robot' must be the same for every node, got "
+                             + ", ".join(f"{n}: {params[n].get('robot')!r}" for n in robots))
+    for node in ("zmp_admittance_controller", "sim_bridge"):
+        if node in params and params[node].get("joints") not in (None, [], [""]):
+            check_joints(node, params[node]["joints"], robots.get(node))
     if "sim_bridge" in params:
-        check_joints("sim_bridge", params["sim_bridge"]["joints"])
         check_rate(params["sim_bridge"]["rate"])
         offset = params["sim_bridge"]["model_com_offset"]
         if len(offset) != 3:
@@ -137,8 +180,15 @@ def validate_graph(params_file: str | Path = DEFAULT_PARAMS_FILE,
     out: dict[str, dict[str, Any]] = {}
     for node in names:
         load_node_params(node, tables[node], params_file)
-        out[node] = load_node_params(node, tables[node], params_file,
-                                     dict((overrides or {}).get(node, {})))
+        over = dict((overrides or {}).get(node, {}))
+        values = load_node_params(node, tables[node], params_file, over)
+        robot = node_robot(node, values)
+        own = robot.parameters.get(node, {})
+        if own:  # the robot's own parameters over the file's; an override over both
+            values = load_node_params(node, tables[node], params_file, {**own, **over})
+        if "joints" in values and values["joints"] in ([], [""]):
+            values["joints"] = list(robot.joints)
+        out[node] = values
     if plan is None and "footstep_planner" in out:
         plan = load_planner_plan(out["footstep_planner"])
     check_graph(out, plan)

@@ -17,7 +17,6 @@ from std_msgs.msg import String
 
 from cp_walking.core.control.cp_controller import CP_CONTROLLER_PARAMS
 from cp_walking.core.errors import CpWalkingError
-from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.pipeline import make_cp_controller
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.state import EstimatedState
@@ -43,7 +42,7 @@ class CpControllerNode(GraphNode):
         self._out = np.empty(len(CP_COMMAND_CODEC.names))
 
     def on_plan(self, plan: FootstepPlan) -> None:
-        self.stage = make_cp_controller(RobotModel.load(), plan, self.params)
+        self.stage = make_cp_controller(self.robot_model, plan, self.params)
         self.pub = self.create_publisher(CpCommand, CP_COMMAND, GRAPH_QOS)
         self.plan_pub = self.create_publisher(FootstepPlanMsg, FOOTSTEP_PLAN, REVISIONS_QOS)
         self._published_revision = 0

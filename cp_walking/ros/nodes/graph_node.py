@@ -15,8 +15,10 @@ from typing import Any
 from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 
 from cp_walking.core.errors import PlanError
+from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_from_msg
+from cp_walking.ros.node_params import ROBOT_PARAM, node_robot, robot_values
 from cp_walking.ros.ros_common import REVISIONS_QOS, LeanLoop, LoopNode, declare_parameters
 
 
@@ -29,7 +31,13 @@ class GraphNode(LoopNode):
 
     def __init__(self, node_name: str, specs: Sequence[Any]) -> None:
         super().__init__(node_name)
-        self.params: dict[str, Any] = declare_parameters(self, specs)
+        table = (*specs, ROBOT_PARAM)
+        declared = declare_parameters(self, table)
+        #: the robot (parameter ``robot``); its YAML's parameters for this node win over the
+        #: params file's (a node cannot tell a file value from a ``-p`` one)
+        self.robot = node_robot(node_name, declared)
+        self.params: dict[str, Any] = robot_values(node_name, table, declared, self.robot)
+        self._robot_model: RobotModel | None = None
         self.plan: FootstepPlan | None = None
         plan_sub = self.create_subscription(FootstepPlanMsg, FOOTSTEP_PLAN, self._on_plan_msg,
                                             REVISIONS_QOS)
@@ -58,6 +66,13 @@ class GraphNode(LoopNode):
         self.on_plan(plan)
         self.lean.rebuild()
         self.get_logger().info(f"footstep plan received ({len(plan.steps)} steps); ready")
+
+    @property
+    def robot_model(self) -> RobotModel:
+        """The pinocchio model of :attr:`robot` (built on first use)."""
+        if self._robot_model is None:
+            self._robot_model = RobotModel.load(self.robot)
+        return self._robot_model
 
     def on_plan(self, plan: FootstepPlan) -> None:
         """Build the stage and create the hot-path subscriptions/publishers (override)."""

@@ -26,7 +26,7 @@ from cp_walking.core.errors import (
     FallDetected,
 )
 from cp_walking.core.estimation.state_estimation import STATE_ESTIMATOR_PARAMS
-from cp_walking.core.model.robot_model import JOINT_NAMES, RobotModel
+from cp_walking.core.model.robot_model import JOINT_NAMES
 from cp_walking.core.pipeline import make_estimator
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.ros.messages import (
@@ -75,7 +75,7 @@ class StateEstimatorNode(GraphNode):
         self._state = np.empty(len(STATE_CODEC.names))
 
     def on_plan(self, plan: FootstepPlan) -> None:
-        self.estimator = make_estimator(RobotModel.load(), plan, self.params)
+        self.estimator = make_estimator(self.robot_model, plan, self.params)
         self.pub = self.create_publisher(CpState, STATE, GRAPH_QOS)
         self.fall_pub = self.create_publisher(String, FALL, LATCHED_PUB_QOS)
         for kind, mtype, topic in (("joint_states", JointState, JOINT_STATES), ("imu", Imu, IMU),

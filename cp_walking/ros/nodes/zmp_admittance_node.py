@@ -20,7 +20,6 @@ from std_msgs.msg import Float64MultiArray
 
 from cp_walking.core.control.whole_body_controller import WHOLE_BODY_PARAMS
 from cp_walking.core.errors import CpWalkingError
-from cp_walking.core.model.robot_model import JOINT_NAMES, RobotModel
 from cp_walking.core.pipeline import make_whole_body
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.state import CpCommand, EstimatedState
@@ -49,9 +48,9 @@ class ZmpAdmittanceNode(GraphNode):
 
     def __init__(self) -> None:
         super().__init__("zmp_admittance_controller", (*WHOLE_BODY_PARAMS, JOINTS_PARAM))
-        check_joints("zmp_admittance_controller", self.params["joints"])
-        # command[i] = joint joints[i]; q is in JOINT_NAMES order
-        self._out = joint_order(JOINT_NAMES, self.params["joints"])
+        check_joints("zmp_admittance_controller", self.params["joints"], self.robot)
+        # command[i] = joint joints[i]; q is in the robot YAML's joint order
+        self._out = joint_order(self.robot.joints, self.params["joints"])
         self._state: EstimatedState | None = None
         self._cmd: CpCommand | None = None
         self._last_tick = -1
@@ -65,7 +64,7 @@ class ZmpAdmittanceNode(GraphNode):
         self._com = np.empty(len(COM_COMMAND_LAYOUT.names))
 
     def on_plan(self, plan: FootstepPlan) -> None:
-        self.stage, _ = make_whole_body(RobotModel.load(), plan, self.params)
+        self.stage, _ = make_whole_body(self.robot_model, plan, self.params)
         self.pub = self.create_publisher(Float64MultiArray, JOINT_COMMANDS, GRAPH_QOS)
         self.com_pub = self.create_publisher(Float64MultiArray, COM_COMMAND, GRAPH_QOS)
         self.create_subscription(CpState, STATE, self._on_state, GRAPH_QOS, raw=True)
@@ -114,7 +113,7 @@ class ZmpAdmittanceNode(GraphNode):
                                     throttle_duration_sec=1.0)
             return
         q = np.asarray(wb.joints, dtype=float)
-        if q.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(q)):
+        if q.shape != (len(self._out),) or not np.all(np.isfinite(q)):
             self.get_logger().error(f"tick {tick}: non-finite joint command withheld: "
                                     f"{q.tolist()}", throttle_duration_sec=1.0)
             return
