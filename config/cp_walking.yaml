@@ -34,6 +34,11 @@
     support_margin: 0.015         # [m] projection polygon = soles shrunk by this margin
     preview_steps: 3
     step_adjustment: false        # move the next footstep when the CP cannot be captured otherwise
+    # Fall detection from the sensors (README "Falls"): the first that holds puts the gait in FALLEN
+    fall_cp_distance: 0.3         # [m] CP this far outside the hull of both soles
+    fall_tilt: 0.52               # [rad] pelvis tilt by the IMU (30 deg)
+    fall_com_drop: 0.1            # [m] estimated CoM this far below the planned height
+    fall_no_contact_time: 0.1     # [s] no foot in contact (F/T) for this long
 
 "/**/zmp_admittance_controller":
   ros__parameters:
@@ -51,6 +56,9 @@
     ik_solver: closed_form        # closed_form | dls
     ik_max_iterations: 4
     ik_tolerance: 0.000001        # [m, rad]
+    # After a detected fall (gait FALLEN): move to a crouch in joint space (README "Falls")
+    fall_crouch_dz: -0.2          # [m] CoM height of the crouch below the nominal 0.85 m
+    fall_joint_speed: 2.0         # [rad/s] peak joint speed of the move into the crouch
 
 "/**/sim_bridge":
   ros__parameters:

@@ -233,7 +233,7 @@ class BipedSim:
     def has_fallen(self, fall_height: float) -> bool:
         """Ground-truth fall: the pelvis is below ``fall_height`` [m] or a body other than the
         soles touches the floor (the one fall detector of the bridge and the in-process loop;
-        the estimator's :class:`~cp_walking.core.errors.FallDetected` uses the sensors)."""
+        the controller's :mod:`~cp_walking.core.control.fall_detection` uses the sensors)."""
         return bool(self.data.qpos[2] < fall_height) or self.non_foot_floor_contact()
 
     def sole_floor_force_truth(self, side: str) -> float:

@@ -10,6 +10,7 @@ import pytest
 
 from cp_walking.core.control.cp_controller import CpControllerConfig, CpControllerStage
 from cp_walking.core.control.cp_reference import build_reference, zmp_sequence
+from cp_walking.core.control.fall_detection import FallDetectorConfig
 from cp_walking.core.errors import NonFiniteInputError
 from cp_walking.core.params import CONFIG_DIR
 from cp_walking.core.plan.com_height import ComHeightKnot
@@ -175,5 +176,5 @@ def test_controller_stage_builds_the_reference_with_its_com_height(robot):
     cfg = CpControllerConfig(controller="lip", t_ech=0.1, walk_start_time=0.0,
                              min_double_support=0.0, support_margin=0.0, preview_steps=3,
                              step_adjustment=False)
-    stage = CpControllerStage(BOBBING, cfg, robot)
+    stage = CpControllerStage(BOBBING, cfg, robot, FallDetectorConfig(0.3, 0.52, 0.1, 0.1))
     assert stage.reference.omegas == _ref("bobbing").omegas

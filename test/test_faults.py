@@ -1,4 +1,4 @@
-"""Fault injection on the launched graph: hostile messages, a fall, two launches at once,
+"""Fault injection on the launched graph: hostile messages, falls, two launches at once,
 Ctrl-C while recording, bad parameters. Each run is checked against an independent observer of
 the ground truth (test/fault_injector.py) and, in lockstep, against the in-process walk.
 
@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -19,9 +20,12 @@ from pathlib import Path
 
 import pytest
 
+from cp_walking.app.evaluation.metrics import BY_CONTROLLER, BY_GROUND_TRUTH, FALL_HOLD_S
 from cp_walking.app.runner import run_walk
+from cp_walking.core.control.fall_detection import FallCriterion
 from cp_walking.core.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
 from cp_walking.core.plan.footsteps import Footstep, load_plan, save_plan
+from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.ros.domain import free_domain
 
 pytestmark = pytest.mark.slow  # ROS processes, a graph or full walks: not in the fast tier
@@ -113,20 +117,55 @@ def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
 def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
     rc, m, rep, log, _ = _launch(tmp_path, SHORT, "realtime",
                                  "commands,wrench,future,joint_states")
-    assert m["fell"] == rep["gt_fallen"], log[-3000:]
-    assert rc == (1 if rep["gt_fallen"] else 0), log[-3000:]
-    if not rep["gt_fallen"]:
+    # a fall is the ground truth's or the controller's (the run then ends before the truth's)
+    assert m["fell"] == (rep["gt_fallen"] or m["fall_detection"] is not None), log[-3000:]
+    assert rc == (1 if m["fell"] else 0), log[-3000:]
+    if not m["fell"]:
         assert m["steps_completed"] == 2
     assert m["sim_bridge"]["rejected"] > 0
     assert set(m["missing_ticks"]) == {"state", "cp", "com", "gt"}  # counted, not an abort
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
-def test_a_fall_ends_the_run_reported_as_a_fall(tmp_path: Path, mode: str) -> None:
+def test_a_fall_detected_by_the_controller_exits_1_before_the_ground_truth(
+        tmp_path: Path, mode: str) -> None:
+    """The controller sees the fall from its sensors, says so (one error line, the latched
+    fall message), keeps commanding (its safe posture: no lockstep timeout) and the run ends
+    FALL_HOLD_S later with exit 1, though the ground truth has not tripped yet. In lockstep
+    the metrics are run_walk's."""
     rc, m, rep, log, _ = _launch(tmp_path, FALLING, mode)
+    assert rc == 1 and m["fell"] is True, log[-2000:]
+    assert m["fall_detected_by"][0] == BY_CONTROLLER, m
+    d = m["fall_detection"]
+    assert d["criterion"] in {str(c) for c in FallCriterion}
+    assert f"FALL detected from the sensors, tick={d['tick']}: {d['criterion']}: " in log
+    assert f"the controller detected a fall at tick {d['tick']}: {d['message']}" in log
+    assert m["duration_s"] == stamp_to_seconds((d["tick"] + round(FALL_HOLD_S * 1e3))
+                                               * TICK_NS)
+    if mode == "lockstep":
+        ref = run_walk(FALLING, "extended").metrics
+        for key in ("fell", "fall_detected_by", "fall_detection", "fall_ground_truth_t",
+                    "duration_s", "steps_completed", "cp_error_mean_abs_x_mm"):
+            assert m[key] == ref[key], key
+        assert m["fall_detected_by"] == [BY_CONTROLLER]  # the ground truth had not tripped
+        assert m["sim_bridge"]["timeouts"] == 0  # commands kept coming after the detection
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_fall_the_controller_misses_ends_at_the_ground_truth(tmp_path: Path,
+                                                               mode: str) -> None:
+    """The fall detector's thresholds at their maxima (it never fires before the robot is on
+    the floor): the ground truth ends the run, the bridge steps nothing after it."""
+    params = tmp_path / "params.yaml"
+    text = DEFAULT_PARAMS_FILE.read_text()
+    for name, high in (("fall_cp_distance", "5.0"), ("fall_tilt", "1.57"),
+                       ("fall_com_drop", "1.0"), ("fall_no_contact_time", "10.0")):
+        text = re.sub(rf"^(\s+{name}:) \S+", rf"\g<1> {high}", text, count=1, flags=re.M)
+    params.write_text(text)
+    rc, m, rep, log, _ = _launch(tmp_path, FALLING, mode, extra=("--params", str(params)))
     assert rep["gt_fallen"] is True, log[-2000:]
     assert rc == 1 and m["fell"] is True, log[-2000:]
-    assert "ground truth" in m["fall_detected_by"]
+    assert m["fall_detected_by"] == [BY_GROUND_TRUTH], m
     fell_at = m["sim_bridge"]["fell_at_tick"]
     assert m["sim_bridge"]["ticks"] == fell_at  # nothing stepped after the fall
     assert m["duration_s"] <= fell_at * 1e-3 + 1e-9  # up to the first fall detected

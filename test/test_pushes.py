@@ -188,6 +188,30 @@ def test_lockstep_with_a_push_is_bit_identical_to_run_walk() -> None:
 
 
 @pytest.mark.slow
+def test_lockstep_through_a_fall_is_bit_identical_to_run_walk() -> None:
+    """A push the robot does not survive: the controller detects the fall in both at the same
+    tick, the safe posture follows, and the rows are identical up to the end of the run
+    (the detection plus the hold); the launch exits 1."""
+    from cp_walking.app.launch.graph import run_launch
+    from cp_walking.app.runner import run_walk
+
+    pushes = [parse_push("0,150,0@step1.mid_single_support:0.1")]
+    ref = run_walk(load_plan(PAPER), "extended", pushes=pushes)
+    res = run_launch(PAPER, "extended", "lockstep", progress=False, isolated=True,
+                     compose="all", pushes=pushes)
+    assert res.log is not None, res.message
+    assert res.code == 1
+    assert res.metrics["sim_bridge"]["timeouts"] == 0  # the bridge never starved
+    assert ref.metrics["fall_detection"] is not None
+    for key in ("fell", "fall_detected_by", "fall_detection", "fall_ground_truth_t",
+                "duration_s", "steps_completed"):
+        assert res.metrics[key] == ref.metrics[key], key
+    assert res.log.n == ref.log.n
+    for col in ref.log.data:
+        assert np.array_equal(ref.log.column(col), res.log.column(col), equal_nan=True), col
+
+
+@pytest.mark.slow
 def test_a_push_on_the_topic_changes_the_lockstep_walk_from_the_tick_it_arrives(
         unpushed) -> None:
     """A WrenchStamped on /sim/push during a lockstep launch acts from the tick the bridge

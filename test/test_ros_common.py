@@ -204,24 +204,36 @@ def test_param_spec_rejects_an_unknown_kind_and_core_defaults_apply():
         validate_params("probe", specs, {})
 
 
-@pytest.mark.parametrize("config, specs", [
-    ("cp_walking.core.estimation.state_estimation:EstimatorConfig", "STATE_ESTIMATOR_PARAMS"),
-    ("cp_walking.core.control.cp_controller:CpControllerConfig", "CP_CONTROLLER_PARAMS"),
-    ("cp_walking.core.control.whole_body_controller:WholeBodyConfig", "WHOLE_BODY_PARAMS"),
+@pytest.mark.parametrize("configs, specs", [
+    (["cp_walking.core.estimation.state_estimation:EstimatorConfig"],
+     "cp_walking.core.estimation.state_estimation:STATE_ESTIMATOR_PARAMS"),
+    (["cp_walking.core.control.cp_controller:CpControllerConfig",
+      "cp_walking.core.control.fall_detection:FallDetectorConfig"],
+     "cp_walking.core.control.cp_controller:CP_CONTROLLER_PARAMS"),
+    (["cp_walking.core.control.whole_body_controller:WholeBodyConfig",
+      "cp_walking.core.control.safe_posture:SafePostureConfig"],
+     "cp_walking.core.control.whole_body_controller:WHOLE_BODY_PARAMS"),
 ])
-def test_stage_configs_have_one_field_per_declared_parameter(config, specs):
+def test_stage_configs_have_one_field_per_declared_parameter(configs, specs):
+    """A node's spec table is covered by its stage's config classes, field by field, in
+    order; each class takes its own fields from the node's parameters."""
     import dataclasses
     import importlib
 
-    module, name = config.split(":")
-    mod = importlib.import_module(module)
-    cls, spec_list = getattr(mod, name), getattr(mod, specs)
-    assert [f.name for f in dataclasses.fields(cls)] == [s.name for s in spec_list]
+    def load(path: str):  # noqa: ANN202
+        module, name = path.split(":")
+        return getattr(importlib.import_module(module), name)
+
+    classes, spec_list = [load(c) for c in configs], load(specs)
+    assert [f.name for cls in classes for f in dataclasses.fields(cls)] == \
+        [s.name for s in spec_list]
     params = {s.name: s.default for s in spec_list}
-    assert cls.from_params(params) == cls(**params)
-    del params[spec_list[0].name]
-    with pytest.raises(KeyError, match=spec_list[0].name):
-        cls.from_params(params)
+    for cls in classes:
+        names = [f.name for f in dataclasses.fields(cls)]
+        assert cls.from_params(params) == cls(**{n: params[n] for n in names})
+        missing = {k: v for k, v in params.items() if k != names[0]}
+        with pytest.raises(KeyError, match=names[0]):
+            cls.from_params(missing)
 
 
 BRIDGE_PARAM_SET = """

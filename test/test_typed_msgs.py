@@ -45,7 +45,7 @@ def _state(tick: int = 1234) -> EstimatedState:
         t=stamp_to_seconds(tick * TICK_NS), com=r(size=3), com_vel=r(size=3), cp=r(size=2),
         omega=3.4, zmp=r(size=2), zmp_valid=True, force=r(size=3), z_ddot=-0.3,
         moment_terms=r(size=2), contact=ContactState.RIGHT, left_foot=r(size=4),
-        right_foot=r(size=4), anchor_left=False)
+        right_foot=r(size=4), anchor_left=False, tilt=0.02)
 
 
 def _cmd(tick: int = 777) -> CpCommand:
@@ -179,7 +179,7 @@ def test_malformed_bytes_and_wrong_shapes_are_rejected() -> None:
         M.CP_COMMAND_CODEC.unpack_raw(raw[:-5], "cp")
     with pytest.raises(MessageError, match="malformed CpState"):
         M.STATE_CODEC.unpack_raw(b"\x00\x01\x00\x00\x05")
-    with pytest.raises(MessageError, match="expected 29 values"):
+    with pytest.raises(MessageError, match="expected 30 values"):
         M.STATE_CODEC.encoder().encode(np.zeros(3))
 
 

@@ -70,6 +70,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         push_ticks = res.pushes
         print(f"[simulate] {name}: {m['duration_s']:.2f} s simulated in {wall:.2f} s "
               f"(real-time factor {m['real_time_factor']:.1f})", file=sys.stderr)
+        if (d := m["fall_detection"]) is not None:
+            gt = m["fall_ground_truth_t"]
+            print(f"[simulate] {name}: the controller detected a fall at tick {d['tick']}: "
+                  f"{d['message']}; ground truth: "
+                  + ("no fall within the run" if gt is None else f"fell at {gt:.3f} s"),
+                  file=sys.stderr)
     print(f"plan: {args.plan} ({len(plan.steps)} steps)")
     print_table(results)
     if args.metrics:

@@ -13,9 +13,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cp_walking.app.evaluation.metrics import WalkLog, WalkLogger, walk_metrics
+from cp_walking.app.evaluation.metrics import (
+    FALL_HOLD_S,
+    WalkLog,
+    WalkLogger,
+    fall_metrics,
+    walk_metrics,
+)
+from cp_walking.core.control.fall_detection import FallEvent
 from cp_walking.core.control_rate import control_period, is_control_tick
-from cp_walking.core.errors import EstimationError
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.core.pipeline import STAGE_NODES, Stages
@@ -54,12 +60,14 @@ class WalkResult:
     late_liftoffs: int
     #: the pushes of the walk, resolved to ticks (empty: undisturbed)
     pushes: tuple[TickPush, ...] = ()
+    #: the controller's fall detection (None: none); the metrics' ``fall_*`` keys say more
+    fall: FallEvent | None = None
 
 
 def run_walk(plan: FootstepPlan, controller: str | None = "extended",
              params_file: str | Path = DEFAULT_PARAMS_FILE,
              extra_time: float = 0.5, frame_hook: FrameHook | None = None,
-             pushes: Sequence[Push] = ()) -> WalkResult:
+             pushes: Sequence[Push] = (), fall_hold: float = FALL_HOLD_S) -> WalkResult:
     """Walk ``plan`` in MuJoCo at 1 kHz with the CP law ``controller`` (None: the params
     file's); the simulated robot (its model error), its sensors and the fall height are the
     ``sim_bridge`` section's. ``frame_hook(tick, sim)`` (a video's
@@ -68,6 +76,8 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     (:class:`~sim_bridge.disturbance.Push`) act on the steps of their ticks
     (:func:`~sim_bridge.disturbance.resolve_push`; a gait phase on this plan's schedule);
     a bad push raises :class:`~sim_bridge.disturbance.PushError` before the walk.
+    The walk ends at the ground truth's fall or ``fall_hold`` [s] after the controller detected
+    one (the safe posture runs meanwhile), as ``cp-walking launch`` ends it.
     Returns the log and metrics."""
     from sim_bridge.command_extrapolation import CommandHistory
     from sim_bridge.config import SIM_BRIDGE_PARAMS  # only needed here
@@ -94,6 +104,9 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
                         (stages.robot.foot.length, stages.robot.foot.width))
     log = logger.log
     fallen = False
+    gt_tick: int | None = None  # first tick the ground truth says fallen
+    detected: int | None = None  # tick of the controller's fall detection
+    hold = int(round(fall_hold / dt))
     period = control_period(stages.estimator.config.control_rate)
     # the joint interface between control updates: as the sim bridge's (extrapolation only
     # when the control runs slower than the physics)
@@ -101,15 +114,10 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     for tick in range(n_ticks):
         frame = sensors.measure(read_sensor_frame(sim, stamp_to_seconds(tick * TICK_NS)))
         if is_control_tick(tick, period):
-            try:
-                state = stages.estimator.update(frame)
-            except EstimationError:  # the robot lies on the floor: the walk is over
-                if log.n == 0:
-                    raise
-                stages.cp.gait.fall()
-                log.data["fallen"][log.n - 1] = 1.0
-                break
+            state = stages.estimator.update(frame)
             cmd = stages.cp.update(state)
+            if detected is None and stages.cp.fall is not None:
+                detected = tick
             wb = stages.whole_body.update(state, cmd)
             commands.push(wb.joints, tick)
             fallen = fallen or sim.has_fallen(fall_height)  # ground truth: evaluation only
@@ -121,9 +129,15 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
             fallen = True
             log.data["fallen"][log.n - 1] = 1.0
         if fallen:
+            gt_tick = tick
             break  # the walk is over; the metrics report the fall
+        if detected is not None and tick >= detected + hold:
+            break  # the controller detected a fall and held its safe posture
         schedule.apply(sim, tick)
         sim.step(commands.setpoint(tick))
     metrics = walk_metrics(log, stages.cp.config.controller, len(plan.steps))
     metrics["zmp_model"] = stages.whole_body.config.zmp_model
-    return WalkResult(log, metrics, stages.cp.gait.late_steps, tuple(schedule.pushes))
+    fall = stages.cp.fall
+    metrics.update(fall_metrics(None if detected is None or fall is None
+                                else (detected, fall.describe()), gt_tick))
+    return WalkResult(log, metrics, stages.cp.gait.late_steps, tuple(schedule.pushes), fall)

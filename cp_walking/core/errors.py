@@ -62,9 +62,6 @@ class InsufficientNormalForceError(CpWalkingError, ValueError):
 
 
 class EstimationError(CpWalkingError, RuntimeError):
-    """The sensor data cannot describe a standing robot (e.g. CoM below the ground)."""
-
-
-class FallDetected(EstimationError):
-    """The estimated CoM is below the estimator's minimum height: the robot has fallen
-    (detected from the sensors alone, no ground truth)."""
+    """The sensor data cannot be estimated from (a frame not after the previous one). A fall
+    is not an error: the CP controller detects it (:mod:`cp_walking.core.control.
+    fall_detection`) and the stages go on with a safe posture."""

@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 
 from cp_walking.core.control.cp_controller import CpControllerConfig, CpControllerStage
+from cp_walking.core.control.fall_detection import FallDetectorConfig
+from cp_walking.core.control.safe_posture import SafePostureConfig
 from cp_walking.core.control.whole_body_controller import WholeBodyConfig, WholeBodyStage
 from cp_walking.core.errors import UnreachableError
 from cp_walking.core.estimation.state_estimation import EstimatorConfig, StateEstimator
@@ -57,15 +59,19 @@ def make_estimator(robot: RobotModel, plan: FootstepPlan,
 
 def make_cp_controller(robot: RobotModel, plan: FootstepPlan,
                        params: Mapping[str, Any]) -> CpControllerStage:
-    """CP controller (reference (9)-(10), law (5) or (17)-(18), projection of section IV)."""
-    return CpControllerStage(plan, CpControllerConfig.from_params(params), robot)
+    """CP controller (reference (9)-(10), law (5) or (17)-(18), projection of section IV, fall
+    detection)."""
+    return CpControllerStage(plan, CpControllerConfig.from_params(params), robot,
+                             FallDetectorConfig.from_params(params))
 
 
 def make_whole_body(robot: RobotModel, plan: FootstepPlan,
                     params: Mapping[str, Any]) -> tuple[WholeBodyStage, np.ndarray]:
-    """ZMP admittance (21)-(22) + IK stage and the initial full configuration it starts from."""
+    """ZMP admittance (21)-(22) + IK stage (with the safe posture after a fall) and the initial
+    full configuration it starts from."""
     q_init = initial_configuration(robot, plan)
-    return WholeBodyStage(robot, plan, WholeBodyConfig.from_params(params), q_init), q_init
+    return WholeBodyStage(robot, plan, WholeBodyConfig.from_params(params), q_init,
+                          SafePostureConfig.from_params(params)), q_init
 
 
 @dataclass

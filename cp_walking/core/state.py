@@ -49,7 +49,8 @@ class GaitPhase(Enum):
     ``STANDING``: before the first step (the initial CP shift) and after the last one, both
     feet support; ``DOUBLE_SUPPORT``: the transfer window centred on a step switch, both feet
     support; ``SINGLE_SUPPORT``: the planned swing window of a step, only the stance foot
-    supports the ZMP; ``FALLEN``: the estimator detected a fall, the walk has stopped (terminal).
+    supports the ZMP; ``FALLEN``: the CP controller detected a fall from the sensors, the
+    walk has stopped and the whole-body stage holds its safe posture (terminal).
     """
 
     STANDING = "standing"
@@ -126,13 +127,13 @@ def _layout(spec: tuple[tuple[str, int], ...]) -> tuple[tuple[str, ...], dict[st
 _STATE_SPEC = (
     ("t", 1), ("com", 3), ("com_vel", 3), ("cp", 2), ("omega", 1), ("zmp", 2),
     ("zmp_valid", 1), ("force", 3), ("z_ddot", 1), ("moment_terms", 2), ("contact", 1),
-    ("left_foot", 4), ("right_foot", 4), ("anchor_left", 1),
+    ("left_foot", 4), ("right_foot", 4), ("anchor_left", 1), ("tilt", 1),
 )
 STATE_FIELDS, _STATE_SLICES = _layout(_STATE_SPEC)
 _STATE_VECTOR_SLICES = tuple(_STATE_SLICES[n] for n in (
     "com", "com_vel", "cp", "zmp", "force", "moment_terms", "left_foot", "right_foot"))
 _STATE_SCALAR_INDEX = tuple(_STATE_SLICES[n].start for n in (
-    "t", "omega", "zmp_valid", "z_ddot", "contact", "anchor_left"))
+    "t", "omega", "zmp_valid", "z_ddot", "contact", "anchor_left", "tilt"))
 
 
 @dataclass
@@ -146,7 +147,9 @@ class EstimatedState:
     contact;
     left_foot/right_foot: estimated sole poses (x [m], y [m], z [m], yaw [rad]);
     anchor_left: 1.0 when
-    the kinematic chain is anchored at the left foot.
+    the kinematic chain is anchored at the left foot; tilt [rad]: the pelvis tilt from the
+    vertical by the IMU's own attitude (before the stance-foot tilt correction; the fall
+    detector's, :mod:`cp_walking.core.control.fall_detection`).
     """
 
     t: float
@@ -163,6 +166,7 @@ class EstimatedState:
     left_foot: np.ndarray
     right_foot: np.ndarray
     anchor_left: bool
+    tilt: float
 
     def foot_xy_yaw(self, side: str) -> np.ndarray:
         """(x, y, yaw) of one sole, as the support polygon needs it."""
@@ -187,6 +191,7 @@ class EstimatedState:
         a[s["left_foot"]] = self.left_foot
         a[s["right_foot"]] = self.right_foot
         a[s["anchor_left"]] = float(self.anchor_left)
+        a[s["tilt"]] = self.tilt
         return a
 
     @classmethod
@@ -198,11 +203,11 @@ class EstimatedState:
         a = _checked_copy(a, len(STATE_FIELDS), "state", _STATE_SLICES)
         v = a.tolist()
         com, vel, cp, zmp, force, moments, left, right = map(a.__getitem__, _STATE_VECTOR_SLICES)
-        t, omega, valid, z_ddot, contact, anchor = (v[i] for i in _STATE_SCALAR_INDEX)
+        t, omega, valid, z_ddot, contact, anchor, tilt = (v[i] for i in _STATE_SCALAR_INDEX)
         return cls(t=t, com=com, com_vel=vel, cp=cp, omega=omega, zmp=zmp,
                    zmp_valid=valid > 0.5, force=force, z_ddot=z_ddot, moment_terms=moments,
                    contact=contact_from_code(contact, "state.contact"), left_foot=left,
-                   right_foot=right, anchor_left=anchor > 0.5)
+                   right_foot=right, anchor_left=anchor > 0.5, tilt=tilt)
 
 
 def _checked_copy(a: np.ndarray, n: int, what: str, slices: dict[str, slice]) -> np.ndarray:
@@ -288,8 +293,8 @@ def check_state(state: EstimatedState) -> None:
     Cheap when all are finite (one concatenation, one sum of squares), so every stage can
     afford it per tick.
     """
-    t, zdd, w = float(state.t), float(state.z_ddot), float(state.omega)
-    acc = t * t + zdd * zdd + w * w  # overflows to inf (not an error) for huge values
+    t, zdd, w, tilt = float(state.t), float(state.z_ddot), float(state.omega), float(state.tilt)
+    acc = t * t + zdd * zdd + w * w + tilt * tilt  # overflows to inf (not an error) if huge
     try:
         v = np.concatenate((state.com, state.com_vel, state.cp, state.zmp, state.force,
                             state.moment_terms, state.left_foot, state.right_foot), dtype=float)
@@ -297,7 +302,7 @@ def check_state(state: EstimatedState) -> None:
     except (ValueError, TypeError):  # a field of the wrong shape or type: per field below
         acc = math.inf
     if not math.isfinite(acc):
-        for name in ("t", "z_ddot", "omega"):
+        for name in ("t", "z_ddot", "omega", "tilt"):
             require_finite_scalar(f"state.{name}", getattr(state, name))
         for name in _STATE_VECTORS:
             require_finite(f"state.{name}", getattr(state, name))

@@ -302,7 +302,7 @@ STATE_CODEC = RecordCodec(
     "cp_walking_msgs/msg/CpState", STATE_FIELDS,
     f64=(("com", 3, 3), ("com_vel", 3, 3), ("cp", 3, 2), ("omega", 1, 1), ("zmp", 3, 2),
          ("force", 3, 3), ("z_ddot", 1, 1), ("moment_terms", 3, 2), ("left_foot", 4, 4),
-         ("right_foot", 4, 4)),
+         ("right_foot", 4, 4), ("tilt", 1, 1)),
     tail=(("zmp_valid", "B", _BOOL), ("contact", "B", _STATE_CODES), ("anchor_left", "B", _BOOL)))
 CP_COMMAND_CODEC = RecordCodec(
     "cp_walking_msgs/msg/CpCommand", CP_COMMAND_FIELDS,

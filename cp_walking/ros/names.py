@@ -29,7 +29,8 @@ PUSH = "sim/push"
 #: the external force acting on a body during tick k's step (WrenchStamped stamped k, frame_id
 #: = the body; published by the sim bridge on the ticks a push acts: ground truth)
 PUSH_APPLIED = "sim/push_applied"
-#: the estimator's fall detection (std_msgs/String "tick=<k>: <reason>", latched, once)
+#: the CP controller's fall detection (std_msgs/String "tick=<k>: <criterion>: ...", latched,
+#: once)
 FALL = "cp_walking/fall"
 #: every topic of the graph, node-relative (CLOCK absolute)
 ALL_TOPICS = (CLOCK, JOINT_STATES, IMU, *WRENCH.values(), JOINT_COMMANDS, FOOTSTEP_PLAN, STATE,

@@ -16,6 +16,7 @@ from cp_walking.core.errors import InputError
 from cp_walking.core.model.robot_model import read_foot_geometry, read_world_constants
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule
+from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.core.state import CpCommand, EstimatedState
 
 #: which CP each error is computed with (the same for both laws, whatever CP the law uses)
@@ -35,6 +36,13 @@ METRIC_KEYS = (
     "zmp_tracking_error_mean_abs_x_mm", "zmp_tracking_error_mean_abs_y_mm",
     "ik_unreachable_ticks", "duration_s",
 )
+
+#: [s] a run (``cp-walking simulate``, ``launch``) goes on this long after the controller
+#: detected a fall: the start of the safe posture is exercised and logged, and a fall costs
+#: little run time (a push test walks many)
+FALL_HOLD_S = 0.3
+#: ``fall_detected_by`` names
+BY_CONTROLLER, BY_GROUND_TRUTH = "controller", "ground truth"
 
 LOG_COLUMNS = {
     "t": 1, "com": 3, "com_true": 3, "cp": 2, "cp_true": 2, "xi_d": 2, "xi_target": 2,
@@ -176,3 +184,29 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
         "ik_unreachable_ticks": int(np.sum(log.column("ik_ok") < 0.5)),
         "duration_s": float(t[-1] - t[0]) if log.n > 1 else 0.0,
     }
+
+
+def fall_metrics(detected: tuple[int, str] | None, ground_truth_tick: int | None) -> dict:
+    """The fall keys of the metrics of ``simulate`` and ``launch`` alike.
+
+    ``detected``: (tick, message) of the controller's fall detection (the message as
+    :meth:`~cp_walking.core.control.fall_detection.FallEvent.describe` writes it, starting
+    with the criterion); ``ground_truth_tick``: the first tick the simulator says fallen
+    (evaluation only); ticks are the 1 ms physics ticks. ``fell`` is either (a detected fall
+    stops the walk); ``fall_detected_by`` names who saw it; ``fall_detection`` is the controller's
+    (tick, t [s], criterion, message) or None; ``fall_ground_truth_t`` [s] and
+    ``fall_lead_time_s`` (ground truth minus detection) are None when unknown (the run
+    stopped before the ground truth tripped)."""
+    by = ([BY_CONTROLLER] if detected is not None else []) + (
+        [BY_GROUND_TRUTH] if ground_truth_tick is not None else [])
+    gt_t = None if ground_truth_tick is None else stamp_to_seconds(ground_truth_tick * TICK_NS)
+    out: dict = {"fell": bool(by), "fall_detected_by": by, "fall_detection": None,
+                 "fall_ground_truth_t": gt_t, "fall_lead_time_s": None}
+    if detected is not None:
+        tick, message = detected
+        t = stamp_to_seconds(tick * TICK_NS)
+        out["fall_detection"] = {"tick": tick, "t": t, "criterion": message.split(":", 1)[0],
+                                 "message": message}
+        if gt_t is not None:
+            out["fall_lead_time_s"] = gt_t - t
+    return out

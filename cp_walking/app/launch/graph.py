@@ -8,8 +8,10 @@ observes ``/cp_walking/state``, ``/cp_walking/cp_command``, ``/cp_walking/com_co
 completion, a fall, Ctrl-C or a dead node (named, with its exit code), and writes the metrics
 of ``cp-walking simulate`` (same :func:`cp_walking.app.evaluation.metrics.walk_metrics`, same log
 columns)
-for what ran: ``fell`` and the steps from the ground truth and the estimator's fall report,
-the CP errors over the ticks with all four rows, the missing rows counted per topic.
+for what ran: ``fell`` and the steps from the ground truth and the controller's fall detection
+(``/cp_walking/fall``: the run then ends :data:`~cp_walking.app.evaluation.metrics.FALL_HOLD_S`
+later, as ``run_walk`` ends it), the CP errors over the ticks with all four rows, the missing
+rows counted per topic.
 """
 
 from __future__ import annotations
@@ -28,7 +30,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cp_walking.app.evaluation.metrics import WalkLog, log_from_rows, walk_metrics
+from cp_walking.app.evaluation.metrics import (
+    FALL_HOLD_S,
+    WalkLog,
+    fall_metrics,
+    log_from_rows,
+    walk_metrics,
+)
 from cp_walking.app.launch.processes import (
     Exited,
     ProcessGroup,
@@ -156,7 +164,7 @@ def _cpu_ticks(pid: int) -> int:
 class _Observer:
     """rclpy side of the launcher: collects the four observed topics by tick (or only the
     ground truth, ``metrics=False``: progress and falls, no metrics, one delivery per tick),
-    and the estimator's fall report."""
+    and the controller's fall report."""
 
     def __init__(self, domain_id: int, n: int, metrics: bool = True,
                  namespace: str = "/", periods: tuple[int, int] = (1, 1)) -> None:
@@ -196,7 +204,9 @@ class _Observer:
         self.expect = {"state": control, "cp": control, "com": control, "gt": sensor}
         self.count = dict.fromkeys(self.rows, 0)
         self.fallen_at: int | None = None  # first tick the ground truth says fallen
-        self.estimator_fall: tuple[int, str] | None = None  # (tick, reason) from /fall
+        #: (tick, "criterion: ...") of the controller's fall detection, from /fall
+        self.controller_fall: tuple[int, str] | None = None
+        self.fall_hold = int(round(FALL_HOLD_S / TICK))  # ticks the run goes on after it
         self.last_tick = -1  # newest ground-truth tick
         self.last_row_ns = time.monotonic_ns()  # wall time of the newest row of any topic
         self.t_fall: float | None = None  # wall time a fall was first seen
@@ -221,10 +231,12 @@ class _Observer:
                             self.fallen_at = k
             return self.node.create_subscription(msg_type, topic, cb, GRAPH_QOS, raw=True)
 
-        def on_fall(msg: String) -> None:
-            tick = m.label_tick([msg.data.split(":", 1)[0]]) if ":" in msg.data else None
-            if self.estimator_fall is None:
-                self.estimator_fall = (-1 if tick is None else tick, msg.data)
+        def on_fall(msg: String) -> None:  # "tick=<k>: <criterion>: ..."
+            head, _, text = msg.data.partition(":")
+            tick = m.label_tick([head]) if text else None
+            if self.controller_fall is None:
+                self.controller_fall = ((-1, msg.data) if tick is None
+                                        else (tick, text.strip()))
 
         from cp_walking.ros import messages as m
 
@@ -261,21 +273,28 @@ class _Observer:
 
     @property
     def end(self) -> int:
-        """Ticks of the run: all, or up to and including the first fall (ground truth or the
-        estimator's)."""
+        """Ticks of the run: all, or up to and including the ground truth's fall or the tick
+        :attr:`fall_hold` after the controller's detection (as ``run_walk``)."""
         ends = [self.n]
         if self.fallen_at is not None:
             ends.append(self.fallen_at + 1)
-        if self.estimator_fall is not None and self.estimator_fall[0] >= 0:
-            ends.append(self.estimator_fall[0] + 1)
+        if self.controller_fall is not None and self.controller_fall[0] >= 0:
+            ends.append(self.controller_fall[0] + self.fall_hold + 1)
         return min(ends)
+
+    def ground_truth_fall(self) -> int | None:
+        """The ground truth's fall tick if it lies within the run (after the controller's
+        detection and its hold the bridge steps on until the teardown; not part of the run)."""
+        if self.fallen_at is None or self.fallen_at >= self.end:
+            return None
+        return self.fallen_at
 
     def walked_through(self) -> bool:
         """The ground truth reached the end of the run (its last tick, or the fall)."""
         gt = np.flatnonzero(self.expect["gt"][:self.end])
         last = int(gt[-1]) if gt.size else self.end - 1
         return self.last_tick >= min(last, self.end - 1) or (
-            self.estimator_fall is not None and self.estimator_fall[0] < 0)
+            self.controller_fall is not None and self.controller_fall[0] < 0)
 
     def complete(self, end: int) -> np.ndarray:
         """Per tick < ``end``: True when every observed topic delivered its row."""
@@ -567,7 +586,8 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
         obs.connect()
         obs.lean.spin_once()
         now = time.monotonic()
-        if obs.t_fall is None and (obs.fallen_at is not None or obs.estimator_fall is not None):
+        if obs.t_fall is None and (obs.fallen_at is not None
+                                   or obs.controller_fall is not None):
             obs.t_fall = now
         if obs.walked_through():
             t_end = t_end or now
@@ -603,9 +623,13 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
                 f"{schedule.steps_completed(seen * TICK - walk_start)} of {len(plan.steps)}  "
                 f"({seen + 1}/{n} ticks)")
             last_progress = now
-    if obs.fallen_at is not None or obs.estimator_fall is not None:
-        who = "ground truth" if obs.fallen_at is not None else "state estimator"
-        say(f"the robot fell at tick {obs.end - 1} ({who}): the run ends there")
+    if obs.controller_fall is not None:
+        k, text = obs.controller_fall
+        say(f"the controller detected a fall at tick {k}: {text}")
+    if (gt := obs.ground_truth_fall()) is not None:
+        say(f"the robot fell at tick {gt} (ground truth)")
+    if obs.controller_fall is not None or gt is not None:
+        say(f"the run ends at tick {obs.end - 1}")
     hz = os.sysconf("SC_CLK_TCK")
     now = time.monotonic()
     cpu = {nm: 100.0 * (_cpu_ticks(p.pid) - cpu0[nm][0]) / hz / (now - cpu0[nm][1])
@@ -615,22 +639,18 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
 
 def _run_metrics(obs: _Observer, plan: FootstepPlan, walk_start: float, controller: str,
                  with_rows: bool) -> tuple[dict, WalkLog | None]:
-    """The metrics of what ran: ``fell`` and ``steps_completed`` from the ground truth and the
-    estimator's fall report (whatever rows are missing), the CP metrics over the ticks that
-    have all four rows, and the missing rows counted per topic; and the log of those ticks."""
+    """The metrics of what ran: ``fell`` and the other ``fall_*`` keys from the ground truth
+    and the controller's fall report (:func:`~cp_walking.app.evaluation.metrics.fall_metrics`,
+    whatever rows are missing), ``steps_completed``, the CP metrics over the ticks that have all
+    four rows, and the missing rows counted per topic; and the log of those ticks."""
     end = min(obs.end, max(obs.last_tick + 1, 0))
-    fell = obs.fallen_at is not None or obs.estimator_fall is not None
     t_last = (end - 1) * TICK - walk_start
-    m: dict = {"controller": controller, "fell": fell,
-               "fall_detected_by": [w for w, v in (("ground truth", obs.fallen_at),
-                                                   ("state estimator", obs.estimator_fall))
-                                    if v is not None],
+    m: dict = {"controller": controller,
+               **fall_metrics(obs.controller_fall, obs.ground_truth_fall()),
                "steps_completed": GaitSchedule(plan).steps_completed(t_last) if end > 0 else 0,
                "steps_planned": len(plan.steps),
                "duration_s": stamp_to_seconds(max(end - 1, 0) * TICK_NS),
                "ticks_observed": end, "missing_ticks": obs.missing(end)}
-    if obs.estimator_fall is not None:
-        m["estimator_fall"] = obs.estimator_fall[1]
     if not with_rows:
         m["note"] = "--no-metrics: only the ground truth was observed"
         return m, None

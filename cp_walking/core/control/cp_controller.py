@@ -25,9 +25,14 @@ import numpy as np
 
 from cp_walking.core.control.cp_laws import extended_zmp_xy, k_d, lip_zmp_xy
 from cp_walking.core.control.cp_reference import CpReference, build_reference
+from cp_walking.core.control.fall_detection import (
+    FALL_DETECTION_PARAMS,
+    FallDetector,
+    FallDetectorConfig,
+    FallEvent,
+)
 from cp_walking.core.control.lip import omega as lip_omega
 from cp_walking.core.control.support_polygon import SupportRegion, support_region
-from cp_walking.core.errors import FallDetected
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import ParamsConfig, ParamSpec
 from cp_walking.core.plan.footsteps import FootstepPlan
@@ -36,7 +41,6 @@ from cp_walking.core.state import (
     ContactState,
     CpCommand,
     EstimatedState,
-    GaitPhase,
     GaitState,
     check_state,
 )
@@ -73,6 +77,7 @@ CP_CONTROLLER_PARAMS = (
     ParamSpec("step_adjustment", "bool", "move the swinging foot's footprint (and the plan "
               "after it) when the CP cannot reach its end-of-step reference with the ZMP in "
               "the support polygon (:mod:`cp_walking.core.control.step_adjustment`)"),
+    *FALL_DETECTION_PARAMS,
 )
 
 
@@ -93,9 +98,9 @@ class CpControllerStage:
     """Target CP from the plan, desired ZMP from the CP law, projected onto the support polygon."""
 
     def __init__(self, plan: FootstepPlan, config: CpControllerConfig,
-                 robot: RobotModel) -> None:
+                 robot: RobotModel, fall: FallDetectorConfig) -> None:
         """The mass [kg], g [m/s^2], nominal CoM height z0 [m] and the sole size [m] come from
-        the robot model (the MJCF)."""
+        the robot model (the MJCF); ``fall`` holds the fall detector's thresholds."""
         self.config = config
         self.mass = robot.mass
         m = config.support_margin
@@ -115,6 +120,9 @@ class CpControllerStage:
         #: the feet poses ((x, y, yaw) or None each) the current region was built for
         self._region_feet: tuple | None = None
         self._region = support_region(None, None, *self._half_sole)
+        self.fall_detector = FallDetector(fall, robot.foot.length, robot.foot.width)
+        #: the detected fall (None while walking): from its tick on the gait state is FALLEN
+        self.fall: FallEvent | None = None
 
     def planned_support(self, contact: ContactState, gait: GaitState) -> ContactState:
         """Feet that are in ``contact`` *and* planned to support in the ``gait`` state.
@@ -145,10 +153,21 @@ class CpControllerStage:
         return t - self.config.walk_start_time
 
     def update(self, state: EstimatedState) -> CpCommand:
-        """One control tick: (10) -> (5) or (17)-(18) -> Euclidean projection (section IV)."""
+        """One control tick: (10) -> (5) or (17)-(18) -> Euclidean projection (section IV).
+
+        The fall detector sees every state; once it fired (:attr:`fall`) the gait state is
+        FALLEN (no more steps) and the command still goes out, with that phase
+        (:meth:`_fallen`)."""
         c = self.config
         check_state(state)
         tp = max(self.plan_time(state.t), 0.0)
+        if self.fall is None:  # fall detection from the sensors: FALLEN from this tick on
+            dz = self.height.dz(tp) if self.height else 0.0
+            if (fall := self.fall_detector.update(state, self.z0 + dz)) is not None:
+                self.fall = fall
+                self.gait.fall()
+        if self.gait.fallen:
+            return self._fallen(state, tp)
         ref = self.reference
         xi_d = ref.xi_d_xy(tp)
         xi_target = ref.xi_d_xy(tp + c.t_ech)  # (10): xi_target(t) = xi_d(t + T_ech)
@@ -169,8 +188,6 @@ class CpControllerStage:
                                float(state.com_vel[2]), float(state.z_ddot),
                                state.moment_terms.tolist(), self.mass, c.t_ech, self.g)
         gait = self.gait.update(state.t, state.contact)
-        if gait.phase is GaitPhase.FALLEN:
-            raise FallDetected(f"t = {state.t} s: the robot has fallen, the walk has stopped")
         support = self.planned_support(state.contact, gait)
         region = self._support(state.left_foot if support.left else None,
                                state.right_foot if support.right else None)
@@ -181,6 +198,17 @@ class CpControllerStage:
             p_p, projected = res.point, res.projected
         return CpCommand(state.t, np.array(xi_d), np.array(xi_target), np.array(p_d), p_p,
                          projected, ref.segment_index(tp), gait)
+
+
+    def _fallen(self, state: EstimatedState, tp: float) -> CpCommand:
+        """The command after a fall: the gait state FALLEN, the reference (9)-(10) of the plan
+        time ``tp`` [s] as ever, and no desired ZMP of a CP law (none is tracked: p_d = p_p =
+        the measured ZMP); the whole-body stage commands its safe posture."""
+        ref = self.reference
+        gait = self.gait.update(state.t, state.contact)
+        return CpCommand(state.t, np.array(ref.xi_d_xy(tp)),
+                         np.array(ref.xi_d_xy(tp + self.config.t_ech)), state.zmp.copy(),
+                         state.zmp.copy(), False, ref.segment_index(tp), gait)
 
 
 def _xy_yaw(pose: np.ndarray) -> tuple[float, float, float]:

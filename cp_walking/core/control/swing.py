@@ -29,7 +29,7 @@ class SwingSample:
     yaw_rate: float
 
 
-def _blend(s: float) -> tuple[float, float]:
+def min_jerk_blend(s: float) -> tuple[float, float]:
     """Minimum-jerk blend b(s) and db/ds."""
     s2 = s * s
     return s2 * s * (10.0 - 15.0 * s + 6.0 * s2), 30.0 * s2 * (1.0 - 2.0 * s + s2)
@@ -74,7 +74,7 @@ def swing_pose(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: fl
                s: float, h: float) -> tuple[float, float, float, float]:
     """(x, y, z, yaw) [m, rad] of :func:`swing_foot_pose` on floats, unchecked: from (ax, ay,
     ayaw) to (bx, by, byaw) at phase s in [0, 1], lift height h >= 0 [m] (the 1 kHz path)."""
-    bl, _ = _blend(s)
+    bl, _ = min_jerk_blend(s)
     dyaw = _wrap(byaw - ayaw)
     return (ax + bl * (bx - ax), ay + bl * (by - ay),
             0.5 * h * (1.0 - math.cos(2.0 * math.pi * s)), ayaw + bl * dyaw)
@@ -93,7 +93,7 @@ def swing_foot_sample(
         raise InputError(f"step_duration must be > 0, got {T}")
     pos, yaw = swing_foot_pose(start_xy_yaw, end_xy_yaw, s, lift_height)
     a, b, s, h = _check(start_xy_yaw, end_xy_yaw, s, lift_height)
-    _, dbl = _blend(s)
+    _, dbl = min_jerk_blend(s)
     dyaw = _wrap(b[2] - a[2])
     vel = (
         np.array(

@@ -20,6 +20,11 @@ from enum import StrEnum
 import numpy as np
 import pinocchio as pin
 
+from cp_walking.core.control.safe_posture import (
+    SAFE_POSTURE_PARAMS,
+    SafePosture,
+    SafePostureConfig,
+)
 from cp_walking.core.control.swing import swing_pose
 from cp_walking.core.control.zmp_admittance import ZmpAdmittance
 from cp_walking.core.errors import InputError
@@ -31,7 +36,14 @@ from cp_walking.core.params import ParamsConfig, ParamSpec
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import elapsed_periods
-from cp_walking.core.state import CpCommand, EstimatedState, GaitState, SwingStatus, check_state
+from cp_walking.core.state import (
+    CpCommand,
+    EstimatedState,
+    GaitPhase,
+    GaitState,
+    SwingStatus,
+    check_state,
+)
 from cp_walking.core.validation import require_finite, require_positive
 
 
@@ -80,6 +92,7 @@ WHOLE_BODY_PARAMS = (
     ParamSpec("ik_max_iterations", "int", "IK iterations per tick", minimum=1, maximum=100),
     ParamSpec("ik_tolerance", "float", "IK convergence tolerance [m, rad]", minimum=1e-10,
               maximum=1e-3),
+    *SAFE_POSTURE_PARAMS,
 )
 
 
@@ -130,7 +143,9 @@ class WholeBodyStage:
     """ZMP admittance (21)-(22) + swing trajectory + whole-body IK, one :meth:`update` per tick."""
 
     def __init__(self, robot: RobotModel, plan: FootstepPlan, config: WholeBodyConfig,
-                 q_full_init: np.ndarray) -> None:
+                 q_full_init: np.ndarray, posture: SafePostureConfig) -> None:
+        """``posture``: the crouch commanded once the gait state is FALLEN (a detected fall,
+        :mod:`cp_walking.core.control.safe_posture`)."""
         self.config = config
         self.g = robot.gravity
         self.mass = robot.mass
@@ -163,6 +178,8 @@ class WholeBodyStage:
         #: (step, swing status) of the previous tick: the gait state's edges latch the poses
         self._seen: tuple[int, SwingStatus] = (-1, SwingStatus.NONE)
         self._lift_start = np.zeros(4)  # the swing foot's pose at its lift-off
+        self.safe_posture = SafePosture(robot, posture,
+                                        abs(plan.initial_left.y - plan.initial_right.y) / 2)
 
     def _feet_targets(self, state: EstimatedState, gait: GaitState,
                       tp: float) -> tuple[np.ndarray, np.ndarray]:
@@ -212,7 +229,10 @@ class WholeBodyStage:
         return poses["left"], poses["right"]
 
     def update(self, state: EstimatedState, cmd: CpCommand) -> WholeBodyCommand:
-        """One tick: (21)-(22) -> CoM target; gait -> feet targets; IK -> joint commands."""
+        """One tick: (21)-(22) -> CoM target; gait -> feet targets; IK -> joint commands.
+        In the gait state FALLEN: the safe posture instead (:meth:`_fallen`)."""
+        if cmd.gait.phase is GaitPhase.FALLEN:
+            return self._fallen(state)
         c = self.config
         check_state(state)
         zp = cmd.zmp_projected
@@ -263,3 +283,16 @@ class WholeBodyStage:
         self._q = res.q
         return WholeBodyCommand(res.joints, com_target, v_d, left, right, res.reachable,
                                 res.reason)
+
+    def _fallen(self, state: EstimatedState) -> WholeBodyCommand:
+        """After a detected fall: the crouch of :class:`SafePosture` from the last joint
+        command, open loop (no ZMP control, no IK; the state gives only the time). Reported
+        as targets: the last commanded CoM (x, y) at the crouch's CoM height, the estimated
+        soles on the ground."""
+        check_state(state)
+        joints = self.safe_posture.joints(state.t, self._q[7:])
+        xd, yd = self.admittance.position
+        return WholeBodyCommand(joints, np.array((xd, yd, self.safe_posture.com_height)),
+                                np.zeros(2), _on_ground(state.left_foot),
+                                _on_ground(state.right_foot), True,
+                                "fallen: safe posture (crouch)")

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from cp_walking.core.control_rate import CONTROL_RATE_PARAM
-from cp_walking.core.errors import EstimationError, FallDetected
+from cp_walking.core.errors import EstimationError
 from cp_walking.core.estimation.contact import ContactDetector
 from cp_walking.core.estimation.sensor_calibration import FtRezero, TiltCorrection
 from cp_walking.core.estimation.wrench_estimation import (
@@ -37,8 +37,23 @@ from cp_walking.core.state import ContactState, EstimatedState
 
 _SIDES = ("left", "right")
 _B = (0.0, 0.0, 0.0)  # the base origin B, about which the estimator sums the foot wrenches
-MIN_COM_HEIGHT = 0.1  # [m] below this the LIP omega(t) = sqrt(g/z) is meaningless
+#: [m] omega(t) = sqrt(g / z) takes at least this height: a robot whose estimated CoM is lower
+#: lies on the floor (the fall detector's com_drop fired long before, 0.1 m below the plan), and
+#: its state stays finite, so the stages go on with the safe posture
+MIN_COM_HEIGHT = 0.1
 
+
+def base_tilt(q_imu: tuple[float, float, float, float],
+              q_base_in_imu: tuple[float, float, float, float]) -> float:
+    """Tilt [rad] of the base z axis from the vertical, base attitude q_imu * q_base_in_imu
+    (unit quaternions (w, x, y, z), Hamilton product): atan2(|(R_02, R_12)|, R_22)."""
+    aw, ax, ay, az = q_imu
+    bw, bx, by, bz = q_base_in_imu
+    w = aw * bw - ax * bx - ay * by - az * bz
+    x = aw * bx + ax * bw + ay * bz - az * by
+    y = aw * by - ax * bz + ay * bw + az * bx
+    z = aw * bz + ax * by - ay * bx + az * bw
+    return math.atan2(2.0 * math.hypot(x * z + w * y, y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
 STATE_ESTIMATOR_PARAMS = (
@@ -218,11 +233,7 @@ class StateEstimator:
                 vel[k] += a * ((com[k] - self._com_prev[k]) * h - vel[k])
         self._com_prev = com
         self._t_prev = t
-        z = com[2]
-        if z < MIN_COM_HEIGHT:
-            raise FallDetected(f"estimated CoM height {z:.3f} m < {MIN_COM_HEIGHT} m: "
-                                  "the robot has fallen or the kinematics is inconsistent")
-        omega_t = math.sqrt(self.g / z)
+        omega_t = math.sqrt(self.g / max(com[2], MIN_COM_HEIGHT))
         cp = (com[0] + vel[0] / omega_t, com[1] + vel[1] / omega_t)
         force = zmp.force
         if zmp.valid:  # paper, section III: z_ddot = F_z/m - g, L_dot from F and the ZMP
@@ -241,9 +252,16 @@ class StateEstimator:
             omega=omega_t, zmp=zmp.zmp, zmp_valid=zmp.valid, force=force, z_ddot=z_ddot,
             moment_terms=np.array(moments), contact=contact,
             left_foot=np.array(feet["left"]), right_foot=np.array(feet["right"]),
-            anchor_left=self.anchor == "left")
+            anchor_left=self.anchor == "left", tilt=self._tilt(frame))
         self._maybe_switch_anchor(contact, feet)
         return state
+
+    def _tilt(self, frame: SensorFrame) -> float:
+        """Pelvis tilt [rad] of the IMU's own attitude, without the stance-foot correction
+        (which assumes that foot flat: it would hide a robot tipping over a sole edge)."""
+        w, x, y, z = np.asarray(frame.imu_quat, dtype=float).tolist()
+        n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+        return base_tilt((w * n, x * n, y * n, z * n), self._q_base_in_imu)
 
     def _maybe_switch_anchor(self, contact: ContactState, feet: dict[str, list[float]]) -> None:
         """Move the anchor to the other foot once it alone carries the robot."""

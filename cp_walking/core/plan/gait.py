@@ -107,7 +107,7 @@ class GaitStateMachine:
       in contact; a tick without that contact marks the step late (:attr:`late_steps`);
     * touch-down (SWINGING -> LANDED): when the swing foot is in contact and its swing phase
       s = (t - t_lift) / (t_land - t_lift), t_land = t_s + T - d/2, is past 1/2;
-    * any -> FALLEN by :meth:`fall` (the estimator detected a fall); terminal.
+    * any -> FALLEN by :meth:`fall` (the CP controller's fall detector fired); terminal.
 
     ``walk_start`` [s] is the sim time of plan time 0.
     """

@@ -2,8 +2,11 @@
 
 Thin wrapper of :class:`cp_walking.core.control.cp_controller.CpControllerStage`: the gait
 state machine, reference CP (9), target CP (10), CP law (5) or (17)-(18), Euclidean projection
-onto the support polygon (section IV). The estimator's fall report (``/cp_walking/fall``) puts
-the gait state machine in FALLEN: no CP command is published after it.
+onto the support polygon (section IV), and the fall detection from the sensors
+(:mod:`cp_walking.core.control.fall_detection`): once it fires the gait state is FALLEN (the
+CP commands go on, with that phase, so the whole-body stage commands its safe posture), the
+node logs one error naming the criterion and the values, and says so once on
+``/cp_walking/fall`` (latched, ``tick=<k>: <criterion>: ...``).
 """
 
 from __future__ import annotations
@@ -18,9 +21,16 @@ from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.pipeline import make_cp_controller
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.state import EstimatedState
-from cp_walking.ros.messages import CP_COMMAND, CP_COMMAND_CODEC, FALL, STATE, STATE_CODEC
+from cp_walking.ros.messages import (
+    CP_COMMAND,
+    CP_COMMAND_CODEC,
+    FALL,
+    STATE,
+    STATE_CODEC,
+    tick_of_seconds,
+)
 from cp_walking.ros.nodes.graph_node import GraphNode
-from cp_walking.ros.ros_common import GRAPH_QOS, LATCHED_QOS, run_node
+from cp_walking.ros.ros_common import GRAPH_QOS, LATCHED_PUB_QOS, run_node
 
 
 class CpControllerNode(GraphNode):
@@ -30,19 +40,14 @@ class CpControllerNode(GraphNode):
         super().__init__("cp_controller", CP_CONTROLLER_PARAMS)
         self._enc = CP_COMMAND_CODEC.encoder()
         self._out = np.empty(len(CP_COMMAND_CODEC.names))
+        self._fall_reported = False
 
     def on_plan(self, plan: FootstepPlan) -> None:
         self.stage = make_cp_controller(RobotModel.load(), plan, self.params)
         self.pub = self.create_publisher(CpCommand, CP_COMMAND, GRAPH_QOS)
         self.create_subscription(CpState, STATE, self._on_state, GRAPH_QOS,
                                  raw=True)
-        self.create_subscription(String, FALL, self._on_fall, LATCHED_QOS)
-
-    def _on_fall(self, msg: String) -> None:
-        if not self.stage.gait.fallen:
-            self.stage.gait.fall()
-            self.get_logger().error(f"the state estimator reports a fall ({msg.data}): gait "
-                                    "state FALLEN, no CP command from now on")
+        self.fall_pub = self.create_publisher(String, FALL, LATCHED_PUB_QOS)
 
     def _on_state(self, raw: bytes) -> None:
         try:
@@ -52,6 +57,14 @@ class CpControllerNode(GraphNode):
         except CpWalkingError as exc:
             self.get_logger().error(f"state rejected, no CP command published: {exc}",
                                     throttle_duration_sec=1.0)
+            return
+        if self.stage.fall is not None and not self._fall_reported:
+            self._fall_reported = True
+            text = f"tick={tick_of_seconds(self.stage.fall.t)}: {self.stage.fall.describe()}"
+            self.fall_pub.publish(String(data=text))
+            self.get_logger().error(f"FALL detected from the sensors, {text}; gait state "
+                                    "FALLEN: no more steps, the whole-body stage moves to "
+                                    "its safe posture")
 
 
 def main(args: list[str] | None = None) -> None:

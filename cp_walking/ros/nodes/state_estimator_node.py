@@ -6,8 +6,9 @@ the moment terms of (13)). A tick is processed once all four messages with its s
 a message that cannot be used (NaN/inf, wrong size, foreign or far-future stamp, a second one
 for the same tick) is logged by topic and dropped alone, so the tick still completes with the
 real message (:class:`RawSensorFrameAssembler`). A sensor topic that stops while the others go
-on (``STALE_TICKS`` of their messages without a complete tick) is logged by name. When the
-estimator finds the robot fallen it says so once on ``/cp_walking/fall`` (latched).
+on (``STALE_TICKS`` of their messages without a complete tick) is logged by name. A fall is the
+CP controller's to detect (it carries the IMU tilt in the state): the estimator goes on
+publishing the state.
 """
 
 from __future__ import annotations
@@ -18,19 +19,14 @@ import numpy as np
 from cp_walking_msgs.msg import CpState
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import String
 
 from cp_walking.core.control_rate import control_period, is_control_tick
-from cp_walking.core.errors import (
-    CpWalkingError,
-    FallDetected,
-)
+from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.estimation.state_estimation import STATE_ESTIMATOR_PARAMS
 from cp_walking.core.model.robot_model import JOINT_NAMES, RobotModel
 from cp_walking.core.pipeline import make_estimator
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.ros.messages import (
-    FALL,
     IMU,
     JOINT_STATES,
     STATE,
@@ -41,7 +37,6 @@ from cp_walking.ros.messages import (
 from cp_walking.ros.nodes.graph_node import GraphNode
 from cp_walking.ros.ros_common import (
     GRAPH_QOS,
-    LATCHED_PUB_QOS,
     SENSOR_QOS,
     KeyedThrottle,
     run_node,
@@ -68,7 +63,6 @@ class StateEstimatorNode(GraphNode):
         super().__init__("state_estimator", STATE_ESTIMATOR_PARAMS)
         self._frames = RawSensorFrameAssembler(JOINT_NAMES)
         self._period = control_period(self.params["control_rate"])
-        self._fell = False
         self._pending: int | None = None  # newest complete tick not yet run
         self._drops = KeyedThrottle(self)
         self._enc = STATE_CODEC.encoder()
@@ -77,7 +71,6 @@ class StateEstimatorNode(GraphNode):
     def on_plan(self, plan: FootstepPlan) -> None:
         self.estimator = make_estimator(RobotModel.load(), plan, self.params)
         self.pub = self.create_publisher(CpState, STATE, GRAPH_QOS)
-        self.fall_pub = self.create_publisher(String, FALL, LATCHED_PUB_QOS)
         for kind, mtype, topic in (("joint_states", JointState, JOINT_STATES), ("imu", Imu, IMU),
                                    ("left", WrenchStamped, WRENCH["left"]),
                                    ("right", WrenchStamped, WRENCH["right"])):
@@ -112,19 +105,11 @@ class StateEstimatorNode(GraphNode):
             self._tick(tick)
 
     def _tick(self, tick: int) -> None:
-        if self._fell:  # a fallen robot's state is not estimated any more (as logged)
-            return
         if not is_control_tick(tick, self._period):  # control_rate below the physics rate
             return
         try:
             state = self.estimator.update(self._frames.frame())  # checks the frame first
             self.pub.publish(STATE_CODEC.pack_raw(state.to_array(self._state), self._enc))
-        except FallDetected as exc:
-            if not self._fell:
-                self._fell = True
-                self.fall_pub.publish(String(data=f"tick={tick}: {exc}"))
-                self.get_logger().error(f"tick {tick}: {exc}; no state is published from "
-                                        "now on")
         except CpWalkingError as exc:
             self.get_logger().error(f"tick {tick}: sensor frame rejected, no state published: "
                                     f"{exc}", throttle_duration_sec=1.0)

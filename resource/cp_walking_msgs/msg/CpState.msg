@@ -17,6 +17,8 @@ float64 z_ddot                        # [m/s^2] F_z / m - g
 geometry_msgs/Vector3 moment_terms    # [N m] multi-body terms of (13) about x, y (z = 0)
 SolePose left_foot                    # estimated sole poses
 SolePose right_foot
+float64 tilt                          # [rad] pelvis tilt from the vertical, the IMU's attitude
+                                      # (before the stance-foot correction): fall detection
 bool zmp_valid                        # the measured ZMP is defined (enough vertical load)
 uint8 contact                         # CONTACT_*: feet in contact
 bool anchor_left                      # the kinematic chain is anchored at the left foot
