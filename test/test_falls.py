@@ -32,8 +32,9 @@ CONFIG = FallDetectorConfig(fall_cp_distance=0.3, fall_tilt=0.52, fall_com_drop=
                             fall_no_contact_time=0.1)
 Z_PLAN = 0.85
 SOLE = (0.2, 0.1)  # [m] the model's sole (checked below)
-#: a push the robot does not survive: 150 N for 0.1 s sideways at mid single support
-FATAL = "0,150,0@step1.mid_single_support:0.1"
+#: a push the robot does not survive, even with step adjustment: 200 N for 0.1 s inward (toward
+#: the stance foot: the swing foot cannot cross) at mid single support
+FATAL = "0,-200,0@step1.mid_single_support:0.1"
 #: pushes it survives (measured: no fall, no detection): forward 150 N, sideways 60 N
 SURVIVED = ("150,0,0@step1.mid_single_support:0.1", "0,60,0@step1.mid_single_support:0.1")
 
@@ -204,7 +205,7 @@ def test_the_move_into_the_crouch_is_smooth_with_bounded_joint_speed(speed: floa
 
 @pytest.mark.slow
 def test_a_fatal_push_is_detected_from_the_sensors_before_the_ground_truth() -> None:
-    """150 N x 0.1 s sideways: the controller sees the fall (capture point) and the run goes
+    """200 N x 0.1 s inward: the controller sees the fall (capture point) and the run goes
     on (fall_hold 3 s) until the ground truth trips, more than 0.3 s later."""
     from sim_bridge.disturbance import parse_push
 
@@ -268,7 +269,7 @@ def test_after_the_detection_the_stages_command_a_bounded_crouch() -> None:
         state = st.estimator.update(
             sensors.measure(read_sensor_frame(sim, stamp_to_seconds(tick * TICK_NS))))
         cmd = st.cp.update(state)
-        wb = st.whole_body.update(state, cmd)
+        wb = st.whole_body.update(state, cmd, st.plan_of(cmd))
         if st.cp.fall is not None:
             after.append((cmd.gait, wb.joints.copy(), np.isfinite(cmd.to_array()).all()))
         if len(after) > 2000:  # 2 s of the safe posture

@@ -195,7 +195,8 @@ def test_lockstep_through_a_fall_is_bit_identical_to_run_walk() -> None:
     from cp_walking.app.launch.graph import run_launch
     from cp_walking.app.runner import run_walk
 
-    pushes = [parse_push("0,150,0@step1.mid_single_support:0.1")]
+    # 20 N s inward (toward the stance foot's side): beyond what step adjustment recovers
+    pushes = [parse_push("0,-200,0@step1.mid_single_support:0.1")]
     ref = run_walk(load_plan(PAPER), "extended", pushes=pushes)
     res = run_launch(PAPER, "extended", "lockstep", progress=False, isolated=True,
                      compose="all", pushes=pushes)
