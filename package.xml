@@ -28,7 +28,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- pip-only (no rosdep key; installed by `pip install .` / cp_walking/bootstrap.py):
-       mujoco mcap mcap-ros2-support rosbags imageio-ffmpeg foxglove-sdk -->
+       mujoco mcap mcap-ros2-support rosbags imageio-ffmpeg foxglove-sdk example-robot-data -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -21,8 +21,9 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*", "sim_bridge", "sim_bridge.*"]),
-    package_data={f"{PACKAGE}.description": ["robots/*/*.xml", "robots/*/*.yaml",
-                                                   "robots/*/*.urdf", "robots/*/LICENSE*"]},
+    # robots/<name>/: the MJCF (or a model builder: a module of the package, installed as
+    # such) and robot.yaml. No URDFs: a robot built from one gets it from its own package
+    package_data={f"{PACKAGE}.description": ["robots/*/*.xml", "robots/*/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -44,6 +45,9 @@ setup(
         "matplotlib>=3.8,<4",
         "imageio-ffmpeg>=0.5,<1",  # the ffmpeg binary of --video (cp_walking.app.evaluation.video)
         "foxglove-sdk>=0.30.3,<0.31",
+        # TALOS's URDF (robots/talos/build_mjcf.py makes the MJCF of it on the user's machine);
+        # 4.1.0 has another URDF (two gripper inertias), 5.0.0 and 6.0.0 the one checked
+        "example-robot-data>=5,<7",
     ],
     extras_require={"dev": ["pytest>=8", "ruff>=0.6", "websockets>=12", "import-linter>=2.1",
                             "mypy>=1.10",

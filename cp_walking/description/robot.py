@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -127,27 +128,47 @@ def _mapping(where: str, v: Any, keys: tuple[str, ...] | None = None) -> Mapping
     return v
 
 
+def _cache_home() -> Path:
+    """$XDG_CACHE_HOME, or ~/.cache if it is unset, empty or relative (the XDG spec)."""
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    return Path(xdg) if os.path.isabs(xdg) else Path.home() / ".cache"
+
+
 #: where model builders put what they make (``<cache>/<robot name>/``)
-CACHE_DIR = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "cp_walking" / \
-    "robots"
+CACHE_DIR = _cache_home() / "cp_walking" / "robots"
 
 
 def _built_model(builder: Path, name: str, where: str) -> Path:
     """The MJCF that ``builder``'s ``build_model(cache_dir)`` makes (it caches it)."""
     if not builder.is_file():
         raise RobotDescriptionError(f"{where} field 'model_builder': no file {builder}")
-    spec = importlib.util.spec_from_file_location(f"cp_walking_robot_builder_{name}", builder)
-    if spec is None or spec.loader is None:
-        raise RobotDescriptionError(f"{where} field 'model_builder': cannot import {builder}")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module_name = f"cp_walking_robot_builder_{name}"
+    module = sys.modules.get(module_name)
+    if module is None or Path(getattr(module, "__file__", "")).resolve() != builder.resolve():
+        spec = importlib.util.spec_from_file_location(module_name, builder)
+        if spec is None or spec.loader is None:
+            raise RobotDescriptionError(f"{where} field 'model_builder': cannot import "
+                                        f"{builder}")
+        module = importlib.util.module_from_spec(spec)
+        # registered before it runs, as an import does (dataclasses look their module up)
+        sys.modules[module_name] = module
+        try:
+            spec.loader.exec_module(module)
+        except Exception as exc:
+            del sys.modules[module_name]
+            raise RobotDescriptionError(f"{where} field 'model_builder': importing {builder} "
+                                        f"failed: {exc}") from exc
     build = getattr(module, "build_model", None)
     if not callable(build):
         raise RobotDescriptionError(f"{where} field 'model_builder': {builder} has no "
                                     "build_model(cache_dir) function")
     cache = CACHE_DIR / name
-    cache.mkdir(parents=True, exist_ok=True)
-    return Path(build(cache))
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        return Path(build(cache))
+    except Exception as exc:  # e.g. the builder's source package is not installed
+        raise RobotDescriptionError(f"{where} field 'model_builder': {builder} could not make "
+                                    f"the model in {cache}: {exc}") from exc
 
 
 def load_robot(name_or_path: str | Path | None = None) -> RobotDescription:
