@@ -27,9 +27,9 @@ DEFAULT_PLAN = CONFIG_DIR / "paper_plan.yaml"
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from cp_walking.app.evaluation import video  # first: it picks MuJoCo's GL backend
+    from cp_walking.app.robot_args import load_plan_for
     from cp_walking.app.runner import run_walk
-    from cp_walking.core.errors import ParameterError, PlanError
-    from cp_walking.core.plan.footsteps import load_plan
+    from cp_walking.core.errors import ParameterError, PlanError, RobotModelError
 
     try:
         video_opts = video.options_from_args(args)
@@ -44,9 +44,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"cp-walking simulate: {exc}", file=sys.stderr)
         return 2
     try:
-        plan = load_plan(args.plan)
+        plan = load_plan_for(args.plan, args.robot)
+    except RobotModelError as exc:
+        print(f"cp-walking simulate: bad robot {args.robot}: {exc}", file=sys.stderr)
+        return 2
     except (PlanError, OSError) as exc:
-        print(f"cp-walking simulate: bad plan {args.plan}: {exc}", file=sys.stderr)
+        print(f"cp-walking simulate: bad plan {args.plan} for the robot {args.robot}: {exc}",
+              file=sys.stderr)
         return 2
     controllers = ["lip", "extended"] if args.controller == "both" else [args.controller]
     results, logs, recorders = [], {}, {}
@@ -55,7 +59,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         recorder = recorders[name] = video.QposRecorder(video_opts.fps) if video_opts else None
         try:
-            res = run_walk(plan, name, args.params, frame_hook=recorder, pushes=pushes)
+            res = run_walk(plan, name, args.params, frame_hook=recorder, pushes=pushes,
+                           robot=args.robot)
         except PushError as exc:
             print(f"cp-walking simulate: {exc}", file=sys.stderr)
             return 2
@@ -106,12 +111,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from cp_walking.app.robot_args import add_robot_argument
+
     parser = argparse.ArgumentParser(prog="cp-walking", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("simulate", help="walk a plan in-process in MuJoCo at 1 kHz (no ROS)")
     sim.add_argument("--plan", default=str(DEFAULT_PLAN), help="footstep plan YAML")
     sim.add_argument("--controller", choices=("lip", "extended", "both"), default="both")
     sim.add_argument("--params", default=str(DEFAULT_PARAMS_FILE), help="parameters YAML")
+    add_robot_argument(sim)
     sim.add_argument("--metrics", help="write the metrics JSON here")
     sim.add_argument("--plot", help="write a Fig. 7-style PNG here")
     from cp_walking.app.evaluation.video import add_video_arguments

@@ -43,10 +43,11 @@ Overrides = Mapping[str, Mapping[str, Any]]
 WALK_NODES = (*STAGE_NODES, "sim_bridge")
 
 
-def stage_overrides(controller: str | None = None,
-                    overrides: Overrides | None = None) -> dict[str, dict[str, Any]]:
+def stage_overrides(controller: str | None = None, overrides: Overrides | None = None,
+                    robot: str | None = None) -> dict[str, dict[str, Any]]:
     """``overrides`` as plain dicts, with ``controller`` (when given) as the ``cp_controller``
-    section's CP law on top. ParameterError for a node the walk does not read."""
+    section's CP law and ``robot`` (a name or robot YAML path) as every stage's ``robot`` on
+    top. ParameterError for a node the walk does not read."""
     unknown = sorted(set(overrides or {}) - set(WALK_NODES))
     if unknown:
         raise ParameterError(f"overrides for unknown node(s) {unknown}; the walk reads "
@@ -54,11 +55,14 @@ def stage_overrides(controller: str | None = None,
     out = {node: dict(values) for node, values in (overrides or {}).items()}
     if controller:
         out.setdefault("cp_controller", {})["controller"] = controller
+    if robot:
+        for node in STAGE_NODES:
+            out.setdefault(node, {})["robot"] = str(robot)
     return out
 
 
 def build_stages(plan: FootstepPlan, params_file: str | Path = DEFAULT_PARAMS_FILE,
-                 controller: str | None = None, robot: RobotModel | None = None,
+                 controller: str | None = None, robot: RobotModel | str | None = None,
                  overrides: Overrides | None = None) -> Stages:
     """Estimator, CP controller and whole-body stage from the nodes' sections of one params
     file, validated as the nodes validate them.
@@ -67,12 +71,15 @@ def build_stages(plan: FootstepPlan, params_file: str | Path = DEFAULT_PARAMS_FI
     nothing else: the estimator and the ZMP controller are the same for both laws.
     ``overrides`` (typed values by node, e.g. ``{"cp_controller": {"step_adjustment": True}}``)
     replace the file's values and are validated with them (an unknown name or a bad value:
-    ParameterError); ``controller`` wins over an override of the law."""
-    robot = robot or RobotModel.load()
-    merged = stage_overrides(controller, overrides)
+    ParameterError); ``controller`` wins over an override of the law. ``robot``: a model, or
+    a robot name or YAML path (every stage's ``robot`` parameter); None: the parameters'."""
+    model, name = (robot, None) if isinstance(robot, RobotModel) else (None, robot)
+    merged = stage_overrides(controller, overrides, name)
     p = validate_graph(params_file, STAGE_NODES,
                        {node: merged.get(node, {}) for node in STAGE_NODES}, plan)
-    return Stages.from_params(robot, plan, p)
+    if model is None:
+        model = RobotModel.load(p["cp_controller"]["robot"])
+    return Stages.from_params(model, plan, p)
 
 
 @dataclass
@@ -94,7 +101,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
              params_file: str | Path = DEFAULT_PARAMS_FILE,
              extra_time: float = 0.5, frame_hook: FrameHook | None = None,
              pushes: Sequence[Push] = (), overrides: Overrides | None = None,
-             fall_hold: float = FALL_HOLD_S) -> WalkResult:
+             fall_hold: float = FALL_HOLD_S, robot: str | None = None) -> WalkResult:
     """Walk ``plan`` in MuJoCo at 1 kHz with the CP law ``controller`` (None: the params
     file's); the simulated robot (its model error), its sensors and the fall height are the
     ``sim_bridge`` section's. ``frame_hook(tick, sim)`` (a video's
@@ -104,7 +111,8 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     (:func:`~sim_bridge.disturbance.resolve_push`; a gait phase on this plan's schedule);
     a bad push raises :class:`~sim_bridge.disturbance.PushError` before the walk.
     ``overrides``: parameter values by node (:data:`WALK_NODES`) replacing the params file's,
-    validated as the nodes validate them (:func:`build_stages`).
+    validated as the nodes validate them (:func:`build_stages`). ``robot``: a robot name or
+    YAML path (:mod:`cp_walking.description.robot`; None: the parameters', the biped).
     The walk ends at the ground truth's fall or ``fall_hold`` [s] after the controller detected
     one (the safe posture runs meanwhile), as ``cp-walking launch`` ends it.
     Returns the log and metrics."""
@@ -115,7 +123,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     from sim_bridge.sensor_frame import read_sensor_frame
     from sim_bridge.sensor_model import SensorModel, SensorModelConfig
 
-    stages = build_stages(plan, params_file, controller, overrides=overrides)
+    stages = build_stages(plan, params_file, controller, robot, overrides=overrides)
     sim_p = load_node_params("sim_bridge", SIM_BRIDGE_PARAMS, params_file)  # as written
     sim_over = stage_overrides(None, overrides).get("sim_bridge")
     if sim_over:
@@ -123,7 +131,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     check_graph({"sim_bridge": sim_p})
     sensors = SensorModel(SensorModelConfig.from_params(sim_p))
     fall_height = sim_p["fall_height"]
-    sim = simulated_robot(sim_p)
+    sim = simulated_robot(sim_p, stages.robot.description)
     q0 = stages.q_full_init
     sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
     dt = sim.timestep

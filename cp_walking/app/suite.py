@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 from cp_walking.app.evaluation.metrics import METRIC_KEYS
 from cp_walking.core import params
 from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError
-from cp_walking.core.plan.footsteps import FootstepPlan, load_plan
+from cp_walking.core.plan.footsteps import DEFAULT_LIMITS, FootstepPlan, ReachLimits, load_plan
 
 if TYPE_CHECKING:
     from cp_walking.app.bag_commands import Subparsers
@@ -91,12 +91,13 @@ def plan_files(specs: Iterable[str | Path]) -> list[Path]:
     return files
 
 
-def load_plans(files: Iterable[Path]) -> list[SuitePlan]:
-    """Load and validate every file; a :class:`SuiteError` lists each bad file and its error."""
+def load_plans(files: Iterable[Path], limits: ReachLimits = DEFAULT_LIMITS) -> list[SuitePlan]:
+    """Load and validate every file (with a robot's ``limits``); a :class:`SuiteError` lists
+    each bad file and its error."""
     plans, errors = [], []
     for path in files:
         try:
-            plans.append(SuitePlan(path.stem, path, load_plan(path)))
+            plans.append(SuitePlan(path.stem, path, load_plan(path, limits)))
         except (PlanError, OSError) as exc:
             errors.append(f"bad plan {path}: {exc}")
     if errors:
@@ -143,14 +144,14 @@ def _row(name: str, path: Path, law: str, steps_planned: int, metrics: dict[str,
 
 
 def walk_row(name: str, path: Path, plan: FootstepPlan, law: str,
-             params_file: str) -> tuple[dict[str, Any], float]:
+             params_file: str, robot: str | None = None) -> tuple[dict[str, Any], float]:
     """Walk one plan with one law; the row and the wall time [s]. Never raises: a walk that
     raises gives a row marked fell with the error message."""
     from cp_walking.app.runner import run_walk
 
     t0 = time.perf_counter()
     try:
-        res = run_walk(plan, law, params_file)
+        res = run_walk(plan, law, params_file, robot=robot)
         metrics, error = {**res.metrics, "late_liftoffs": res.late_liftoffs}, None
     except Exception as exc:  # noqa: BLE001 - any failure of a walk is a result, not a crash
         metrics, error = None, f"{type(exc).__name__}: {exc}"
@@ -166,7 +167,7 @@ def _progress_line(done: int, total: int, row: dict[str, Any], wall: float) -> s
 
 def run_suite(plans: list[SuitePlan], laws: Iterable[str], params_file: str | Path,
               jobs: int = 1, say: Callable[[str], None] = lambda _s: None,
-              ) -> list[dict[str, Any]]:
+              robot: str | None = None) -> list[dict[str, Any]]:
     """Every plan with every law; the rows in plan order, then law order. ``jobs`` > 1: a pool
     of spawned processes (the longest plans first, for balance); ``say`` gets one progress
     line per finished walk."""
@@ -177,7 +178,7 @@ def run_suite(plans: list[SuitePlan], laws: Iterable[str], params_file: str | Pa
         rows[i] = row
         say(_progress_line(sum(r is not None for r in rows), len(runs), row, wall))
 
-    args = [(p.name, p.path, p.plan, law, str(params_file)) for p, law in runs]
+    args = [(p.name, p.path, p.plan, law, str(params_file), robot) for p, law in runs]
     if jobs <= 1 or len(runs) <= 1:
         for i, a in enumerate(args):
             finish(i, *walk_row(*a))
@@ -263,8 +264,16 @@ def cmd_suite(args: argparse.Namespace) -> int:
     def say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
+    from cp_walking.core.errors import RobotModelError
+    from cp_walking.core.model.robot_model import RobotModel
+
     try:
-        plans = load_plans(plan_files(args.plans or [suite_dir()]))
+        limits = RobotModel.load(args.robot).reach_limits()
+    except RobotModelError as exc:
+        print(f"cp-walking suite: bad robot {args.robot}: {exc}", file=sys.stderr)
+        return 2
+    try:
+        plans = load_plans(plan_files(args.plans or [suite_dir()]), limits)
         if args.quick:
             plans = quick_subset(plans)
         check_params(args.params)
@@ -273,7 +282,7 @@ def cmd_suite(args: argparse.Namespace) -> int:
         return 2
     laws = LAWS if args.controller == "both" else (args.controller,)
     say(f"[suite] {len(plans)} plans x {len(laws)} laws, {args.jobs} jobs")
-    rows = run_suite(plans, laws, args.params, args.jobs, say)
+    rows = run_suite(plans, laws, args.params, args.jobs, say, args.robot)
     print(format_table(rows, args.markdown))
     if args.json:
         write_json(rows, args.json)
@@ -289,6 +298,8 @@ def _positive_int(text: str) -> int:
 
 def add_parser(sub: Subparsers) -> None:
     """Register the ``suite`` subcommand on an argparse subparsers object."""
+    from cp_walking.app.robot_args import add_robot_argument
+
     p = sub.add_parser("suite", help="walk every plan of a folder with each CP law; one table",
                        description="Walk every plan (default: the package's config/suite) with "
                        "each CP law and print one table.",
@@ -298,6 +309,7 @@ def add_parser(sub: Subparsers) -> None:
                    help=f"plan folders (their *.yaml, sorted) or files (default: {suite_dir()})")
     p.add_argument("--controller", choices=(*LAWS, "both"), default="both")
     p.add_argument("--params", default=str(params.DEFAULT_PARAMS_FILE), help="parameters YAML")
+    add_robot_argument(p)
     p.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
                    help="walks run in parallel (default: the number of CPUs)")
     p.add_argument("--json", metavar="OUT.json", help="write all rows as JSON here")

@@ -10,7 +10,7 @@ Configuration conventions:
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from cp_walking.core.constants import GRAVITY
 from cp_walking.core.errors import RobotModelError
+from cp_walking.core.plan.footsteps import ReachLimits
 from cp_walking.core.validation import require_finite
 from cp_walking.description import JOINT_NAMES, MODEL_PATH, SIDES
 from cp_walking.description.robot import (
@@ -156,6 +157,16 @@ class RobotModel:
     description: RobotDescription
     #: the floating base's frame (the pelvis: the IK keeps it level)
     base_frame: int
+
+    def reach_limits(self) -> ReachLimits:
+        """The footstep :class:`~cp_walking.core.plan.footsteps.ReachLimits` of this robot: its
+        YAML's ``reach`` (the fields it gives; the rest the defaults) and the model's sole."""
+        try:
+            return ReachLimits(**{**self.description.reach, "sole_length": self.foot.length,
+                                  "sole_width": self.foot.width})
+        except TypeError as exc:
+            raise RobotModelError(f"{self.description.path} 'robot' 'reach': {exc} (fields: "
+                                  f"{[f.name for f in fields(ReachLimits)]})") from None
 
     @staticmethod
     def load(robot: RobotDescription | str | Path | None = None, *,
