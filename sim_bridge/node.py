@@ -137,7 +137,8 @@ class SimBridgeNode(GraphNode):
                                        if self.params["mode"] == REALTIME or self._period > 1
                                        else 0)
         self.sensors = SensorModel(SensorModelConfig.from_params(self.params))
-        self.msgs = RawSensorMessages(self.robot.joints)
+        self.msgs = RawSensorMessages(self.robot.joints,
+                                      {s: f.ft_site for s, f in self.robot.feet.items()})
         self.p_clock = self.create_publisher(Clock, CLOCK, SENSOR_PUB_QOS)
         self.p_js = self.create_publisher(JointState, JOINT_STATES, SENSOR_PUB_QOS)
         self.p_imu = self.create_publisher(Imu, IMU, SENSOR_PUB_QOS)

@@ -49,7 +49,7 @@ def sim_for(stages: Stages) -> BipedSim:
     """The nominal simulated robot standing in the stages' initial configuration."""
     from sim_bridge.physics import BipedSim
 
-    sim = BipedSim()
+    sim = BipedSim(robot=stages.robot.description)
     q0 = stages.q_full_init
     sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
     return sim
@@ -57,7 +57,8 @@ def sim_for(stages: Stages) -> BipedSim:
 
 def closed_loop(plan: FootstepPlan, controller: str, n: int,
                 frames: list[SensorFrame] | None = None,
-                params_file: str | Path = DEFAULT_PARAMS_FILE) -> dict[str, float]:
+                params_file: str | Path = DEFAULT_PARAMS_FILE,
+                robot: str | None = None) -> dict[str, float]:
     """Run the in-process loop (sensors, three stages, physics) for ``n`` ticks.
 
     Returns the RTF and the stage compute per tick [us]; appends the sensor frames to
@@ -68,7 +69,7 @@ def closed_loop(plan: FootstepPlan, controller: str, n: int,
     from sim_bridge.sensor_frame import read_sensor_frame
     from sim_bridge.sensor_model import SensorModel, SensorModelConfig
 
-    st = build_stages(plan, params_file, controller)
+    st = build_stages(plan, params_file, controller, robot)
     sensors = SensorModel(SensorModelConfig.from_params(
         load_node_params("sim_bridge", SIM_BRIDGE_PARAMS, params_file)))
     sim = sim_for(st)
@@ -99,14 +100,14 @@ def _timed(fn: Callable, acc: list[int]) -> Callable:
     return wrapper
 
 
-def core_timing(plan: FootstepPlan, controller: str,
-                frames: list[SensorFrame]) -> dict[str, dict[str, float]]:
+def core_timing(plan: FootstepPlan, controller: str, frames: list[SensorFrame],
+                robot: str | None = None) -> dict[str, dict[str, float]]:
     """Per-stage compute [us] of fresh stages replaying ``frames`` (bench-only wrappers: the
     CP reference (9)-(10) and the IK are timed by wrapping their instance methods, which adds
     the wrappers' own cost, about 0.3 us per call, to the totals)."""
     from cp_walking.app.runner import build_stages
 
-    st = build_stages(plan, DEFAULT_PARAMS_FILE, controller)
+    st = build_stages(plan, DEFAULT_PARAMS_FILE, controller, robot)
     ref_acc, ik_acc = [0], [0]
     ref = st.cp.reference
     for name in ("xi_d_xy", "segment_index"):  # the stage's calls into the reference
@@ -135,12 +136,13 @@ def core_timing(plan: FootstepPlan, controller: str,
             for k, v in out.items()}
 
 
-def _walk_rows(plan: FootstepPlan, frames: list[SensorFrame]) -> tuple[np.ndarray, np.ndarray]:
+def _walk_rows(plan: FootstepPlan, frames: list[SensorFrame],
+               robot: str | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The state and CP command rows of the last of ``frames`` (a walk in single support,
     typically), as the nodes publish them."""
     from cp_walking.app.runner import build_stages
 
-    st = build_stages(plan, DEFAULT_PARAMS_FILE, "extended")
+    st = build_stages(plan, DEFAULT_PARAMS_FILE, "extended", robot)
     s = c = None
     for frame in frames:
         s = st.estimator.update(frame)
@@ -159,10 +161,12 @@ def _launch_paper(mode: str, duration: float | None, **kwargs: Any) -> Any:  # n
 
 
 def graph_run(mode: str, duration: float, record: str | None = None,
-              compose: str = "none", metrics: bool = True) -> dict[str, Any]:
+              compose: str = "none", metrics: bool = True,
+              robot: str | None = None) -> dict[str, Any]:
     """One ``run_launch`` of the paper plan; its bridge statistics and CPU per process.
     ``metrics=False``: the launcher observes only the ground truth (``--no-metrics``)."""
-    res = _launch_paper(mode, duration, record=record, compose=compose, metrics=metrics)
+    res = _launch_paper(mode, duration, record=record, compose=compose, metrics=metrics,
+                        robot=robot)
     m = res.metrics or {}
     return {"code": res.code, "message": res.message, "compose": compose,
             "observed": "4 topics" if metrics else "ground truth",
@@ -193,10 +197,10 @@ def config_key(mode: str, compose: str, observe_all: bool, record: bool) -> str:
                      *(() if observe_all else ("gt-only",))))
 
 
-def realtime_walk(compose: str = "all") -> dict[str, Any]:
+def realtime_walk(compose: str = "all", robot: str | None = None) -> dict[str, Any]:
     """The whole paper walk in real-time mode (``compose`` layout, extended law): whether it
     walks, its CP error and the bridge's rate, latency and extrapolated ticks."""
-    res = _launch_paper("realtime", None, compose=compose)
+    res = _launch_paper("realtime", None, compose=compose, robot=robot)
     m = res.metrics or {}
     st = m.get("sim_bridge", {})
     lat = st.get("latency_median_ms")
@@ -233,8 +237,8 @@ def layout_figures(runs: list[dict[str, Any]]) -> dict[str, Any]:
             "cpu_percent": {k: float(np.median(v)) for k, v in cpu.items()}}
 
 
-def graph_bench(duration: float, repeats: int,
-                say: Callable[[str], None] = print) -> dict[str, dict[str, Any]]:
+def graph_bench(duration: float, repeats: int, say: Callable[[str], None] = print,
+                robot: str | None = None) -> dict[str, dict[str, Any]]:
     """Every :data:`GRAPH_CONFIGS` entry ``repeats`` times (round-robin), aggregated."""
     runs: dict[str, list[dict[str, Any]]] = {config_key(*c): [] for c in GRAPH_CONFIGS}
     with tempfile.TemporaryDirectory(prefix="cp_walking_bench_") as tmp:
@@ -243,20 +247,28 @@ def graph_bench(duration: float, repeats: int,
                 key = config_key(mode, compose, observe_all, record)
                 say(f"graph {rep + 1}/{repeats}: {key}, {duration} s")
                 bag = str(Path(tmp) / f"{key.replace('/', '_')}_{rep}") if record else None
-                runs[key].append(graph_run(mode, duration, bag, compose, observe_all))
+                runs[key].append(graph_run(mode, duration, bag, compose, observe_all, robot))
     return {key: layout_figures(r) for key, r in runs.items()}
 
 
-def quality(plans: tuple[str, ...] = PLANS) -> list[dict[str, Any]]:
-    """``run_walk`` metrics per plan (file in config/) and controller (whole walks)."""
+def quality(plans: tuple[str, ...] = PLANS,
+            robot: str | None = None) -> list[dict[str, Any]]:
+    """``run_walk`` metrics per plan (file in config/) and controller (whole walks) of
+    ``robot`` (a plan its reach limits refuse is skipped)."""
     from cp_walking.app.runner import run_walk
+    from cp_walking.core.errors import PlanError
+    from cp_walking.core.model.robot_model import RobotModel
 
     rows = []
+    limits = RobotModel.load(robot).reach_limits()
     for name in plans:
-        plan = load_plan(CONFIG_DIR / name)
+        try:
+            plan = load_plan(CONFIG_DIR / name, limits)
+        except PlanError:
+            continue
         for ctrl in CONTROLLERS:
             t = time.perf_counter()
-            m = run_walk(plan, ctrl).metrics
+            m = run_walk(plan, ctrl, robot=robot).metrics
             rows.append({"plan": name, "controller": ctrl,
                          **{k: m.get(k) for k in QUALITY_KEYS},
                          "wall_s": time.perf_counter() - t})
@@ -301,7 +313,8 @@ def message_codec_figures(state_row: np.ndarray, cmd_row: np.ndarray,
 
 
 def run_bench(quick: bool = False, skip_graph: bool = False,
-              say: Callable[[str], None] = print, tiny: bool = False) -> dict[str, Any]:
+              say: Callable[[str], None] = print, tiny: bool = False,
+              robot: str | None = None) -> dict[str, Any]:
     """All measurements; returns the JSON document (see the module docstring).
 
     ``tiny`` (tests only): a few ticks and the paper plan's quality only."""
@@ -310,23 +323,24 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
     dur = 1.5 if quick else 5.0
     paper = load_plan(CONFIG_DIR / "paper_plan.yaml")
     out: dict[str, Any] = {"quick": quick, "cpus": os.cpu_count(),
-                           "load_avg_1min": os.getloadavg()[0]}
+                           "load_avg_1min": os.getloadavg()[0], "robot": robot or "biped"}
     say(f"core: recording {n_core} sensor frames of the paper plan (extended)")
     frames: list[SensorFrame] = []
-    loop = closed_loop(paper, "extended", n_core, frames)
-    core = core_timing(paper, "extended", frames)
+    loop = closed_loop(paper, "extended", n_core, frames, robot=robot)
+    core = core_timing(paper, "extended", frames, robot)
     out["core_stages_us"] = core
     out["core_tick_us_median"] = core["total"]["median"]
     out["core_tick_us_p99"] = core["total"]["p99"]
     out["inprocess_rtf"] = loop["rtf"]
     say("messages: state and CP command codec (typed vs the labelled arrays before)")
-    out["message_codec"] = message_codec_figures(*_walk_rows(paper, frames),
+    out["message_codec"] = message_codec_figures(*_walk_rows(paper, frames, robot),
                                                  n=500 if tiny else 20000)
     say("scaling: straight plans of 10, 100 and 1000 steps (3 rounds, interleaved)")
     runs: dict[int, list[dict[str, float]]] = {n: [] for n in (10, 100, 1000)}
     for _ in range(3):  # round-robin: a slow phase of the machine hits every plan alike
         for n_steps, r in runs.items():
-            r.append(closed_loop(straight_plan(n_steps, 0.1, 0.8), "extended", n_scale))
+            r.append(closed_loop(straight_plan(n_steps, 0.1, 0.8), "extended", n_scale,
+                                 robot=robot))
     out["scaling"] = [{"steps": n_steps, "ticks": n_scale, "rounds": len(r),
                        **{k: float(np.median([x[k] for x in r])) for k in r[0]}}
                       for n_steps, r in runs.items()]
@@ -334,7 +348,7 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
     out["realtime_latency_us_median"] = out["realtime_latency_us_p99"] = None
     out["record_overhead_fraction"] = None
     if not skip_graph:
-        g = out["graph"] = graph_bench(dur, 2 if quick else 3, say)
+        g = out["graph"] = graph_bench(dur, 2 if quick else 3, say, robot)
         ls, rt, rec = g["lockstep/none"], g["realtime/none"], g["lockstep/none/record"]
         out["graph_lockstep_rtf"] = ls["rtf"]
         out["graph_lockstep_rtf_by_layout"] = {k: v["rtf"] for k, v in g.items()
@@ -359,11 +373,11 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
                 out[f"record_overhead_reason{suffix}"] = (f"recording run failed: "
                                                           f"{recorded['messages']}")
         say("real-time walk: the whole paper plan, --mode realtime --compose all")
-        out["realtime_walk"] = realtime_walk("all")
+        out["realtime_walk"] = realtime_walk("all", robot)
     else:
         out["graph_skipped_reason"] = "--no-graph"
     say("quality: run_walk per plan and controller")
-    out["quality"] = quality(PLANS[:1] if tiny else PLANS)
+    out["quality"] = quality(PLANS[:1] if tiny else PLANS, robot)
     return out
 
 
@@ -449,7 +463,8 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
 def cmd_bench(args: argparse.Namespace) -> int:
     """CLI handler of ``cp-walking bench``."""
     r = run_bench(args.quick, args.no_graph,
-                  say=lambda s: print(f"[bench] {s}", file=sys.stderr, flush=True))
+                  say=lambda s: print(f"[bench] {s}", file=sys.stderr, flush=True),
+                  robot=args.robot)
     print_report(r)
     if args.json:
         Path(args.json).write_text(json.dumps(r, indent=2, default=float) + "\n")
@@ -462,5 +477,8 @@ def add_parser(sub: Subparsers) -> None:
                        "and the walk quality")
     p.add_argument("--quick", action="store_true", help="short runs (under ~2 minutes)")
     p.add_argument("--no-graph", action="store_true", help="skip the ROS graph runs")
+    from cp_walking.app.robot_args import add_robot_argument
+
+    add_robot_argument(p)
     p.add_argument("--json", metavar="OUT.json", help="write the results as JSON here")
     p.set_defaults(func=cmd_bench)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import operator
 import struct
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -341,14 +341,16 @@ def cp_command_from_msg(msg: Any, source: str = "cp_command") -> CpCommand:
 class SensorMessages:
     """Preallocated sensor messages of one tick (the sim bridge fills and publishes them)."""
 
-    def __init__(self, joint_names: Sequence[str]) -> None:
+    def __init__(self, joint_names: Sequence[str],
+                 ft_frames: Mapping[str, str] = FT_FRAME) -> None:
+        """``ft_frames``: the wrench messages' frame ids by side (the robot's F/T sites)."""
         self.joint_states = JointState(name=list(joint_names))
         self.imu = Imu()
         self.imu.header.frame_id = IMU_FRAME
         # covariances stay all zero: "unknown" in sensor_msgs/Imu
         self.wrench = {s: WrenchStamped() for s in ("left", "right")}
         for s, m in self.wrench.items():
-            m.header.frame_id = FT_FRAME[s]
+            m.header.frame_id = ft_frames[s]
 
     def fill(self, tick: int, frame: SensorFrame, effort: np.ndarray) -> None:
         """Copy ``frame`` (and joint efforts [N m]) into the messages, stamped tick ``tick``."""
@@ -382,11 +384,12 @@ class RawSensorMessages:
     only the stamps and float64 values are written, then :meth:`fill` returns the bytes.
     """
 
-    def __init__(self, joint_names: Sequence[str]) -> None:
+    def __init__(self, joint_names: Sequence[str],
+                 ft_frames: Mapping[str, str] = FT_FRAME) -> None:
         from rclpy.serialization import serialize_message
 
         n = len(joint_names)
-        msgs = SensorMessages(joint_names)
+        msgs = SensorMessages(joint_names, ft_frames)
         msgs.fill(0, SensorFrame(0.0, np.zeros(n), np.zeros(n), np.array((1.0, 0, 0, 0)),
                                  np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
                                  np.zeros(3), np.zeros(3)), np.zeros(n))

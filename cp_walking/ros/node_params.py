@@ -93,10 +93,20 @@ def plan_path(planner: Mapping[str, Any]) -> Path:
 
 
 def load_planner_plan(planner: Mapping[str, Any]) -> FootstepPlan:
-    """The footstep planner's plan; ParameterError naming ``plan_file`` if it does not load."""
+    """The footstep planner's plan, validated for its ``robot`` (reach limits, sole);
+    ParameterError naming ``plan_file`` if it does not load."""
+    from cp_walking.core.errors import RobotModelError
+    from cp_walking.core.model.robot_model import RobotModel
+
     path = plan_path(planner)
+    robot = planner.get("robot", DEFAULT_ROBOT)
     try:
-        return load_plan(path)
+        limits = RobotModel.load(robot).reach_limits()
+    except RobotModelError as exc:
+        raise ParameterError(f"node 'footstep_planner': parameter 'robot' = {robot!r}: "
+                             f"{exc}") from None
+    try:
+        return load_plan(path, limits)
     except (PlanError, OSError) as exc:
         raise ParameterError(f"node 'footstep_planner': parameter 'plan_file' = '{path}': "
                              f"invalid plan: {exc}") from None

@@ -18,6 +18,7 @@ from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.core.state import CpCommand, EstimatedState
+from cp_walking.description.robot import load_robot
 
 #: which CP each error is computed with (the same for both laws, whatever CP the law uses)
 CP_ERROR_DEFINITION = (
@@ -129,12 +130,14 @@ class WalkLogger:
 
 
 def log_from_rows(plan: FootstepPlan, walk_start: float, rows: dict[str, np.ndarray],
-                  n: int) -> WalkLog:
+                  n: int, robot: str | None = None) -> WalkLog:
     """WalkLog of ``n`` ticks from the rows of the graph's topics (``state``, ``cp``, ``com``,
     ``gt``: one labelled array per tick, as ``cp-walking launch`` observes them and ``report``
-    reads them from a bag), by ``run_walk``'s :class:`WalkLogger`."""
-    foot = read_foot_geometry()
-    g, _ = read_world_constants()
+    reads them from a bag), by ``run_walk``'s :class:`WalkLogger`; g and the sole are those
+    of ``robot`` (a name or robot YAML path; None: the package's biped)."""
+    desc = load_robot(robot)
+    foot = read_foot_geometry(desc.model_path, "left", desc.feet["left"])
+    g, _ = read_world_constants(desc.model_path)
     logger = WalkLogger(n, plan, walk_start, g, (foot.length, foot.width))
     for k in range(n):
         gt, com_cmd = rows["gt"][k], rows["com"][k]

@@ -48,7 +48,7 @@ from cp_walking.app.launch.processes import (
 from cp_walking.core.control_rate import CONTROL_RATE_PARAM, control_period, sensor_period
 from cp_walking.core.errors import CpWalkingError, InputError, PlanError
 from cp_walking.core.params import DEFAULT_PARAMS_FILE
-from cp_walking.core.plan.footsteps import FootstepPlan, load_plan
+from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS
@@ -352,7 +352,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                namespace: str = "/", view: bool = False, view_port: int = 8765,
                view_rate: float | None = None,
                control_rate: float | None = None,
-               pushes: Sequence[Push] = ()) -> LaunchResult:
+               pushes: Sequence[Push] = (), robot: str | None = None) -> LaunchResult:
     """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage
     (a bad parameter, plan or domain: before any process starts), 3 a node died / the graph
     stalled, 130 interrupted; the metrics of what ran are written in every case that started
@@ -363,7 +363,9 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     robots can share a domain. ``control_rate`` [Hz] (None: the params file's) sets the
     estimator's and the bridge's ``control_rate``. ``view``
     also starts the live view (:mod:`cp_walking.app.live_view_node`: a Foxglove WebSocket
-    server on ``view_port``, sending ``view_rate`` frames/s, default its parameter's)."""
+    server on ``view_port``, sending ``view_rate`` frames/s, default its parameter's).
+    ``robot`` (a name or robot YAML path) is every node's ``robot`` parameter (None: the
+    params file's, the biped)."""
     def say(msg: str) -> None:
         if progress:
             print(f"[launch] {msg}", file=sys.stderr, flush=True)
@@ -371,7 +373,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     from cp_walking.core.errors import ParameterError
     from cp_walking.ros.domain import caller_domain, free_domain
     from cp_walking.ros.errors import DomainError
-    from cp_walking.ros.node_params import validate_graph
+    from cp_walking.ros.node_params import load_planner_plan, validate_graph
 
     if record is not None:  # the recording hook (cp_walking.app.launch.record)
         from cp_walking.app.launch.record import check_output
@@ -394,14 +396,16 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     except MessageError as exc:
         return LaunchResult(2, message=str(exc))
     try:
-        plan = load_plan(plan_path)
+        robot_p = {"robot": str(robot)} if robot else {}
+        plan = load_planner_plan({"plan_file": str(plan_path), **robot_p})
         rate = {} if control_rate is None else {"control_rate": float(control_rate)}
         for _ in range(2):
             params = validate_graph(params_file, NODES, {
-                "footstep_planner": {"plan_file": str(Path(plan_path).resolve())},
-                "state_estimator": rate,
-                "cp_controller": {"controller": controller},
-                "sim_bridge": {"mode": mode, **rate}}, plan)
+                "footstep_planner": {"plan_file": str(Path(plan_path).resolve()), **robot_p},
+                "state_estimator": {**rate, **robot_p},
+                "cp_controller": {"controller": controller, **robot_p},
+                "zmp_admittance_controller": robot_p,
+                "sim_bridge": {"mode": mode, **rate, **robot_p}}, plan)
             if rate or mode != "realtime" or \
                     params["state_estimator"]["control_rate"] != CONTROL_RATE_PARAM.default:
                 break
@@ -417,7 +421,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         if push_ticks:
             from sim_bridge.physics import BipedSim
 
-            PushSchedule(push_ticks).check_bodies(BipedSim())
+            PushSchedule(push_ticks).check_bodies(BipedSim(robot=robot))
     except (PushError, InputError) as exc:
         return LaunchResult(2, message=str(exc))
     zmp_model = params["zmp_admittance_controller"]["zmp_model"]
@@ -439,11 +443,11 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     stats_file = tmp / "sim_bridge_stats.json"
     sim = "true" if use_sim_time else "false"
     overrides = {
-        "footstep_planner": {"plan_file": str(Path(plan_path).resolve())},
-        "state_estimator": {k: repr(v) for k, v in rate.items()},
-        "cp_controller": {"controller": controller},
-        "zmp_admittance_controller": {},
-        "sim_bridge": {"mode": mode, **{k: repr(v) for k, v in rate.items()},
+        "footstep_planner": {"plan_file": str(Path(plan_path).resolve()), **robot_p},
+        "state_estimator": {**{k: repr(v) for k, v in rate.items()}, **robot_p},
+        "cp_controller": {"controller": controller, **robot_p},
+        "zmp_admittance_controller": dict(robot_p),
+        "sim_bridge": {"mode": mode, **{k: repr(v) for k, v in rate.items()}, **robot_p,
                        "stats_file": str(stats_file),
                        "observers": f"[{OBSERVER_NODE}]", "max_ticks": str(n),
                        **({"pushes": "[" + ",".join(f"'{p.spec(TICK)}'" for p in push_ticks)
@@ -522,7 +526,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     after_fall = None if obs.t_fall is None else time.monotonic() - obs.t_fall
     if result.code not in (0, 1):
         say(f"ERROR: {result.message}; all nodes stopped")
-    m, result.log = _run_metrics(obs, plan, walk_start, controller, metrics)
+    m, result.log = _run_metrics(obs, plan, walk_start, controller, metrics, robot)
     m["zmp_model"] = zmp_model
     stats = json.loads(stats_file.read_text()) if stats_file.exists() else {}
     m.update({"mode": mode, "compose": compose, "ros_domain_id": domain_id,
@@ -638,7 +642,7 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
 
 
 def _run_metrics(obs: _Observer, plan: FootstepPlan, walk_start: float, controller: str,
-                 with_rows: bool) -> tuple[dict, WalkLog | None]:
+                 with_rows: bool, robot: str | None = None) -> tuple[dict, WalkLog | None]:
     """The metrics of what ran: ``fell`` and the other ``fall_*`` keys from the ground truth
     and the controller's fall report (:func:`~cp_walking.app.evaluation.metrics.fall_metrics`,
     whatever rows are missing), ``steps_completed``, the CP metrics over the ticks that have all
@@ -657,7 +661,7 @@ def _run_metrics(obs: _Observer, plan: FootstepPlan, walk_start: float, controll
     ticks = np.flatnonzero(obs.complete(end))
     log = None
     if ticks.size:
-        log = log_from_rows(plan, walk_start, obs.rows_of(ticks), int(ticks.size))
+        log = log_from_rows(plan, walk_start, obs.rows_of(ticks), int(ticks.size), robot)
         try:
             cp = walk_metrics(log, controller, len(plan.steps))
         except InputError as exc:  # e.g. --duration shorter than walk_start_time
@@ -684,7 +688,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
                      isolated=args.isolated_domain,
                      namespace=args.namespace,
                      view=args.view, view_port=args.view_port, view_rate=args.view_rate,
-                     control_rate=args.control_rate, pushes=pushes)
+                     control_rate=args.control_rate, pushes=pushes, robot=args.robot)
     if res.code == 2:
         print(f"cp-walking launch: {res.message}", file=sys.stderr)
     return res.code
@@ -698,6 +702,9 @@ def add_parser(sub: argparse._SubParsersAction, default_plan: str,
     p = sub.add_parser("launch", help="walk a plan as a ROS 2 node graph (5 processes)")
     p.add_argument("--plan", default=default_plan, help="footstep plan YAML")
     p.add_argument("--controller", choices=("lip", "extended"), default="extended")
+    from cp_walking.app.robot_args import add_robot_argument
+
+    add_robot_argument(p)
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--duration", type=float, help="sim seconds (default: plan + 0.5 s)")
     p.add_argument("--params", default=default_params, help="parameters YAML")

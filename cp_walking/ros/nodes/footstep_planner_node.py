@@ -13,7 +13,12 @@ from __future__ import annotations
 from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 
 from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_to_msg
-from cp_walking.ros.node_params import FOOTSTEP_PLANNER_PARAMS, load_planner_plan, plan_path
+from cp_walking.ros.node_params import (
+    FOOTSTEP_PLANNER_PARAMS,
+    ROBOT_PARAM,
+    load_planner_plan,
+    plan_path,
+)
 from cp_walking.ros.ros_common import LATCHED_PUB_QOS, LoopNode, declare_parameters, run_node
 
 __all__ = ["FOOTSTEP_PLANNER_PARAMS", "FootstepPlannerNode", "main"]
@@ -24,7 +29,7 @@ class FootstepPlannerNode(LoopNode):
 
     def __init__(self) -> None:
         super().__init__("footstep_planner")
-        p = declare_parameters(self, FOOTSTEP_PLANNER_PARAMS)
+        p = declare_parameters(self, (*FOOTSTEP_PLANNER_PARAMS, ROBOT_PARAM))
         path = plan_path(p)
         plan = load_planner_plan(p)
         self.msg = plan_to_msg(plan, self.get_clock().now().nanoseconds)

@@ -23,7 +23,6 @@ from sensor_msgs.msg import Imu, JointState
 from cp_walking.core.control_rate import control_period, is_control_tick
 from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.estimation.state_estimation import STATE_ESTIMATOR_PARAMS
-from cp_walking.core.model.robot_model import JOINT_NAMES
 from cp_walking.core.pipeline import make_estimator
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.ros.messages import (
@@ -61,7 +60,7 @@ class StateEstimatorNode(GraphNode):
 
     def __init__(self) -> None:
         super().__init__("state_estimator", STATE_ESTIMATOR_PARAMS)
-        self._frames = RawSensorFrameAssembler(JOINT_NAMES)
+        self._frames = RawSensorFrameAssembler(self.robot.joints)
         self._period = control_period(self.params["control_rate"])
         self._pending: int | None = None  # newest complete tick not yet run
         self._drops = KeyedThrottle(self)
