@@ -105,7 +105,7 @@ def test_graph_bench_gives_every_recorded_run_its_own_bag(monkeypatch: pytest.Mo
 
     calls = []
 
-    def fake_run(mode, duration, record=None, compose="none", metrics=True):  # noqa: ANN001, ANN202
+    def fake_run(mode, duration, record=None, compose="none", metrics=True, robot=None):  # noqa: ANN001, ANN202, E501
         calls.append((mode, compose, metrics, record))
         return {"code": 0, "message": "", "compose": compose, "observed": "",
                 "stats": {"real_time_factor": 1.0}, "cpu_percent": {}, "fell": False}
