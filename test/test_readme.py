@@ -23,11 +23,15 @@ def _section(node: str) -> str:
 
 
 def test_every_parameter_is_in_its_node_table() -> None:
-    for node, specs in (("footstep_planner", FOOTSTEP_PLANNER_PARAMS),
-                        ("state_estimator", STATE_ESTIMATOR_PARAMS),
-                        ("cp_controller", CP_CONTROLLER_PARAMS),
-                        ("zmp_admittance_controller", WHOLE_BODY_PARAMS),
-                        ("sim_bridge", SIM_BRIDGE_PARAMS),
+    from cp_walking.ros.node_params import node_params
+
+    graph = node_params()  # the core tables plus robot and joints, as the nodes declare them
+    assert set(graph["cp_controller"]) >= set(CP_CONTROLLER_PARAMS)
+    for node, specs in (("footstep_planner", graph["footstep_planner"]),
+                        ("state_estimator", graph["state_estimator"]),
+                        ("cp_controller", graph["cp_controller"]),
+                        ("zmp_admittance_controller", graph["zmp_admittance_controller"]),
+                        ("sim_bridge", graph["sim_bridge"]),
                         ("recorder", RECORDER_PARAMS),
                         ("live_view", LIVE_VIEW_PARAMS)):
         table = _section(node)
