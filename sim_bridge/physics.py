@@ -152,8 +152,12 @@ class BipedSim:
         mujoco.mj_step(self.model, self.data)
 
     def body_id(self, name: str) -> int:
-        """The MuJoCo id of body ``name``; InputError naming it if the model has none."""
+        """The MuJoCo id of body ``name``; InputError naming it if the model has none. A
+        robot without a body ``pelvis`` (the pushes' default body) takes it to mean its
+        floating base (the robot YAML's ``base_body``)."""
         i = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if i < 0 and name == "pelvis":
+            return self._base_body
         if i <= 0:  # 0 is the world body: not part of the robot
             names = [self.model.body(b).name for b in range(1, self.model.nbody)]
             raise InputError(f"unknown body {name!r} (the robot's bodies: {names})")

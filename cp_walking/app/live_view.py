@@ -57,6 +57,7 @@ from cp_walking.core.state import (
     contact_from_code,
 )
 from cp_walking.description import MODEL_PATH, SIDES
+from cp_walking.description.robot import RobotDescription
 from sim_bridge.physics import sole_size
 
 WORLD_FRAME = "world"
@@ -235,10 +236,11 @@ class RobotPoser:
                 for b in range(1, self.model.nbody)]
 
 
-def sole_half_extents(model: mujoco.MjModel) -> tuple[float, float]:
-    """(half length, half width) [m] of the model's sole box
-    (:func:`sim_bridge.physics.sole_size`)."""
-    length, width = sole_size(model)
+def sole_half_extents(model: mujoco.MjModel,
+                      robot: RobotDescription | None = None) -> tuple[float, float]:
+    """(half length, half width) [m] of the sole box of ``robot``'s model (None: the
+    package's biped; :func:`sim_bridge.physics.sole_size`)."""
+    length, width = sole_size(model, robot)
     return 0.5 * length, 0.5 * width
 
 

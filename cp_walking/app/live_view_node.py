@@ -44,6 +44,7 @@ from cp_walking.app.live_view import (
     contact_of,
     cp_error_record,
     footstep_entities,
+    load_model,
     point_entities,
     robot_entity,
     sole_half_extents,
@@ -69,6 +70,7 @@ from cp_walking.ros.messages import (
     plan_from_msg,
     tick_of_seconds,
 )
+from cp_walking.ros.node_params import ROBOT_PARAM, node_robot
 from cp_walking.ros.ros_common import (
     LATCHED_QOS,
     REVISIONS_QOS,
@@ -132,10 +134,11 @@ class LiveViewNode(LoopNode):
     def __init__(self, **kwargs: Any) -> None:
         """``kwargs`` go to rclpy's Node (a context, parameter overrides: tests)."""
         super().__init__(NODE_NAME, **kwargs)
-        self.params: dict[str, Any] = declare_parameters(self, LIVE_VIEW_PARAMS)
+        self.params: dict[str, Any] = declare_parameters(self, (*LIVE_VIEW_PARAMS, ROBOT_PARAM))
+        self.robot = node_robot(NODE_NAME, self.params)
         self.rate = float(self.params["rate"])
-        self.poser = RobotPoser()
-        self.half_l, self.half_w = sole_half_extents(self.poser.model)
+        self.poser = RobotPoser(load_model(self.robot.model_path))
+        self.half_l, self.half_w = sole_half_extents(self.poser.model, self.robot)
         self._drops = KeyedThrottle(self, period=2.0)
         self._raw: dict[str, bytes | None] = {"joints": None, "gt": None, "cp": None}
         self._states: list[bytes] = []  # serialized state messages since the last frame
