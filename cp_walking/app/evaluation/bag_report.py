@@ -25,6 +25,7 @@ from cp_walking.core.errors import PlanError
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.core.plan.footsteps import FootstepPlan, plan_from_yaml
 from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS
+from cp_walking.description.robot import load_robot
 from cp_walking.ros import messages as m
 from cp_walking.ros.bags.reader import (
     BagError,
@@ -129,12 +130,18 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
     return BagRun(plan, controller, walk_start, rows, n, fallen_at)
 
 
+def bag_robot(info: BagInfo) -> str | None:
+    """The robot (name or YAML path) the bag's launch ran (``cp-walking launch --robot``,
+    stored in the bag's cp_walking metadata); None: the package's biped."""
+    robot = info.run_info.get("robot")
+    return str(robot) if robot else None
+
+
 def load_joint_positions(info: BagInfo, ticks: Iterable[int]) -> dict[int, np.ndarray]:
-    """The 12 joint angles [rad] (``JOINT_NAMES`` order) of ``/joint_states`` at ``ticks``
-    (tick -> angles; the first message of a tick wins, absent ticks are left out); BagError
-    if the bag has no joint states or a message is malformed."""
+    """The 12 joint angles [rad] (the recorded robot's joint order, :func:`bag_robot`) of
+    ``/joint_states`` at ``ticks`` (tick -> angles; the first message of a tick wins, absent
+    ticks are left out); BagError if the bag has no joint states or a message is malformed."""
     from cp_walking.core.sensors import TICK_NS
-    from cp_walking.description import JOINT_NAMES
     from cp_walking.ros.cdr import header_end
     from cp_walking.ros.errors import CdrError
 
@@ -144,6 +151,7 @@ def load_joint_positions(info: BagInfo, ticks: Iterable[int]) -> dict[int, np.nd
                        "video)")
     check_types(info, [topic])
     want = set(ticks)
+    joints = load_robot(bag_robot(info)).joints
     out: dict[int, np.ndarray] = {}
     for raw in iter_raw(info, [topic]):
         try:
@@ -152,9 +160,9 @@ def load_joint_positions(info: BagInfo, ticks: Iterable[int]) -> dict[int, np.nd
                 continue
             msg: Any = deserialize(raw)
             q = np.array(msg.position, dtype=np.float64)
-            order = m.joint_order(msg.name, JOINT_NAMES)
-            if q.shape != (len(JOINT_NAMES),):
-                raise MessageError(f"{q.size} positions, expected {len(JOINT_NAMES)}")
+            order = m.joint_order(msg.name, joints)
+            if q.shape != (len(joints),):
+                raise MessageError(f"{q.size} positions, expected {len(joints)}")
         except (CdrError, MessageError) as exc:
             raise BagError(f"{info.folder}: {topic}: {exc}") from None
         out[tick] = q[order]
@@ -192,6 +200,6 @@ def report(bag: str | Path, params_file: str | Path = DEFAULT_PARAMS_FILE,
     """Metrics (keys of ``walk_metrics``), the log, the run and the bag info."""
     info = open_bag(bag)
     run = load_run(info, params_file, controller)
-    log = log_from_rows(run.plan, run.walk_start, run.rows, run.n)
+    log = log_from_rows(run.plan, run.walk_start, run.rows, run.n, bag_robot(info))
     metrics = walk_metrics(log, run.controller, len(run.plan.steps))
     return metrics, log, run, info

@@ -274,17 +274,17 @@ def track_from_bag(run: BagRun, log: WalkLog, joints: dict[int, NDArray[np.float
 def render_bag_video(info: BagInfo, run: BagRun, log: WalkLog, options: VideoOptions,
                      progress: TextIO | None | Literal["stderr"] = "stderr") -> VideoStats:
     """The video of a recorded walk (``info``, ``run``, ``log`` of
-    :func:`cp_walking.app.evaluation.bag_report.report`), rendered with the nominal robot
-    ``biped.xml`` (a bag does not say which model error its simulated robot had)."""
+    :func:`cp_walking.app.evaluation.bag_report.report`), rendered with the nominal model of
+    the recorded robot (a bag does not say which model error its simulated robot had)."""
     import mujoco
 
-    from cp_walking.app.evaluation.bag_report import load_joint_positions
-    from cp_walking.description import MODEL_PATH
+    from cp_walking.app.evaluation.bag_report import bag_robot, load_joint_positions
+    from cp_walking.description.robot import load_robot
 
     ticks = frame_ticks(run.n, options.fps)
     joints = load_joint_positions(info, (int(k) for k in ticks))
     track = track_from_bag(run, log, joints, law_label(run.controller))
-    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    model = mujoco.MjModel.from_xml_path(str(load_robot(bag_robot(info)).model_path))
     return render_video(model, track, options, progress)
 
 

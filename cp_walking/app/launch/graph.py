@@ -460,7 +460,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         rec = LaunchRecording(Path(record), tmp, record_overwrite, namespace, {
             "plan": Path(plan_path).read_text(), "plan_file": str(plan_path),
             "controller": controller, "walk_start_time": walk_start, "mode": mode,
-            "ticks": n, "params": params_file.read_text()})
+            "ticks": n, "params": params_file.read_text(), **robot_p})
         if "sim_bridge" in layout.get("container", ()):  # record inside the container
             rec.host = "container"
             layout = {**layout, "container": ("recorder", *layout["container"])}
