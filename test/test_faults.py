@@ -165,7 +165,12 @@ def test_a_fall_the_controller_misses_ends_at_the_ground_truth(tmp_path: Path,
     rc, m, rep, log, _ = _launch(tmp_path, FALLING, mode, extra=("--params", str(params)))
     assert rep["gt_fallen"] is True, log[-2000:]
     assert rc == 1 and m["fell"] is True, log[-2000:]
-    assert m["fall_detected_by"] == [BY_GROUND_TRUTH], m
+    assert BY_GROUND_TRUTH in m["fall_detected_by"], m
+    if BY_CONTROLLER in m["fall_detected_by"]:
+        # the robot on the floor may trip a criterion at its maximum too (a tilt near 90 deg,
+        # a CP metres off while it slides): never before the ground truth. In real time the
+        # launcher may hear of it first, so the order of the list is not the test.
+        assert m["fall_detection"]["t"] >= m["fall_ground_truth_t"] - 1e-9, m
     fell_at = m["sim_bridge"]["fell_at_tick"]
     assert m["sim_bridge"]["ticks"] == fell_at  # nothing stepped after the fall
     assert m["duration_s"] <= fell_at * 1e-3 + 1e-9  # up to the first fall detected

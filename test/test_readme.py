@@ -6,12 +6,8 @@ from pathlib import Path
 
 from cp_walking.app.live_view_node import CHANNELS, LIVE_VIEW_PARAMS
 from cp_walking.core.control.cp_controller import CP_CONTROLLER_PARAMS
-from cp_walking.core.control.whole_body_controller import WHOLE_BODY_PARAMS
-from cp_walking.core.estimation.state_estimation import STATE_ESTIMATOR_PARAMS
 from cp_walking.ros import messages
 from cp_walking.ros.bags.recorder_node import RECORDER_PARAMS
-from cp_walking.ros.nodes.footstep_planner_node import FOOTSTEP_PLANNER_PARAMS
-from sim_bridge.node import SIM_BRIDGE_PARAMS
 
 README = (Path(__file__).resolve().parent.parent / "README.md").read_text()
 
