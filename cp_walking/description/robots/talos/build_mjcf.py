@@ -674,26 +674,20 @@ def leg_layout(model: pin.Model) -> dict[str, str] | None:
             "ankle-sole": f"{-below[2][2]:.4g} m"}
 
 
-def foot_geometry(path: Path) -> tuple[float, float, float, float]:
-    """(length, width, sensor height, sole mass) of the left sole body, parsed as
-    cp_walking.core.model.robot_model.read_foot_geometry parses it [m, kg]."""
+def foot_geometry(m: mujoco.MjModel) -> tuple[float, float, float, float]:
+    """(length, width, sensor height, sole mass) of the left sole body of the compiled model
+    [m, kg]: MuJoCo's own reading, a check independent of the XML parser the package uses
+    (cp_walking.core.model.robot_model.read_foot_geometry, which test_talos_model checks)."""
     n = foot_names("left")
-    root = ET.parse(path).getroot()
-    body = root.find(f".//body[@name='{n['sole_body']}']")
-    if body is None:
-        raise ValueError(f"{path}: no body {n['sole_body']}")
-    geom = body.find(f"geom[@name='{n['sole_geom']}']")
-    site = body.find(f"site[@name='{n['ft_site']}']")
-    inertial = body.find("inertial")
-    if geom is None or site is None or inertial is None:
-        raise ValueError(f"{path}: {n['sole_body']} needs the sole geom, the F/T site and an "
-                         "inertial")
-    half = _floats(geom.get("size")
-                   or _attr(root, f".//default[@class='{geom.get('class')}']/geom", "size"))
-    bottom = _floats(geom.get("pos"))[2] - half[2]
-    return (round(2 * half[0], 12), round(2 * half[1], 12),
-            round(float(_floats(site.get("pos"))[2] - bottom), 12),
-            float(inertial.get("mass", "0")))
+    body = _id(m, mujoco.mjtObj.mjOBJ_BODY, n["sole_body"])
+    g = _id(m, mujoco.mjtObj.mjOBJ_GEOM, n["sole_geom"])
+    site = _id(m, mujoco.mjtObj.mjOBJ_SITE, n["ft_site"])
+    if int(m.geom_bodyid[g]) != body or int(m.site_bodyid[site]) != body:
+        raise ValueError(f"{n['sole_geom']} and {n['ft_site']} must be on {n['sole_body']}")
+    half = m.geom_size[g]
+    bottom = float(m.geom_pos[g][2] - half[2])
+    return (round(2 * float(half[0]), 12), round(2 * float(half[1]), 12),
+            round(float(m.site_pos[site][2]) - bottom, 12), float(m.body_mass[body]))
 
 
 def stand(m: mujoco.MjModel, seconds: float) -> dict[str, float]:
@@ -810,7 +804,7 @@ def check_report(path: Path, urdf_path: Path, seconds: float = 3.0) -> list[Chec
                      f"pinocchio's URDF model, the same joints locked, same configurations: "
                      f"CoM {u_com:.0e} m, soles {u_sole:.0e}, leg joint inertia matrix "
                      f"{u_inertia:.0e}, centroidal inertia {u_centroidal:.0e}"))
-    foot = foot_geometry(path)
+    foot = foot_geometry(m)
     out.append(Check("soles", foot == (2 * SOLE_HALF[0], 2 * SOLE_HALF[1], SENSOR_HEIGHT, 0.01),
                      f"{foot[0]:g} x {foot[1]:g} m box, F/T sensor {foot[2]:g} m above the "
                      f"sole bottom, {foot[3]:g} kg below it"))
