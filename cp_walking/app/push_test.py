@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from cp_walking.app.arg_types import positive_int
 from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError
 from cp_walking.core.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
 from cp_walking.core.plan.footsteps import FootstepPlan, feet_before_steps, load_plan, other_side
@@ -467,13 +468,6 @@ def cmd_push_test(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive_int(text: str) -> int:
-    n = int(text)
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
-    return n
-
-
 def add_parser(sub: Subparsers) -> None:
     """Register the ``push-test`` subcommand on an argparse subparsers object."""
     p = sub.add_parser(
@@ -488,7 +482,7 @@ def add_parser(sub: Subparsers) -> None:
                    help="the extended law only (unless --controller says otherwise)")
     p.add_argument("--json", metavar="OUT.json", help='write {"results": [...]} here')
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
-    p.add_argument("--jobs", type=_positive_int, default=2,
+    p.add_argument("--jobs", type=positive_int, default=2,
                    help="searches run in parallel processes (default 2)")
     p.add_argument("--plan", default=str(DEFAULT_PLAN), help="footstep plan YAML "
                    "(default: the paper plan)")

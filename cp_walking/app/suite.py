@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from cp_walking.app.arg_types import positive_int
 from cp_walking.app.evaluation.metrics import METRIC_KEYS
 from cp_walking.core import params
 from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError
@@ -289,13 +290,6 @@ def cmd_suite(args: argparse.Namespace) -> int:
     return 0 if all(r["walked"] for r in rows) else 1
 
 
-def _positive_int(text: str) -> int:
-    n = int(text)
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
-    return n
-
-
 def add_parser(sub: Subparsers) -> None:
     """Register the ``suite`` subcommand on an argparse subparsers object."""
     from cp_walking.app.robot_args import add_robot_argument
@@ -310,7 +304,7 @@ def add_parser(sub: Subparsers) -> None:
     p.add_argument("--controller", choices=(*LAWS, "both"), default="both")
     p.add_argument("--params", default=str(params.DEFAULT_PARAMS_FILE), help="parameters YAML")
     add_robot_argument(p)
-    p.add_argument("--jobs", type=_positive_int, default=os.cpu_count() or 1,
+    p.add_argument("--jobs", type=positive_int, default=os.cpu_count() or 1,
                    help="walks run in parallel (default: the number of CPUs)")
     p.add_argument("--json", metavar="OUT.json", help="write all rows as JSON here")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
