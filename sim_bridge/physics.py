@@ -15,9 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cp_walking.core.errors import InputError, RobotModelError
+from cp_walking.core.model.robot_model import robot_description
 from cp_walking.description import JOINT_NAMES, SIDES
 from cp_walking.description import MODEL_PATH as DEFAULT_MODEL_PATH
-from cp_walking.description.robot import RobotDescription, RobotDescriptionError, load_robot
+from cp_walking.description.robot import RobotDescription
 from sim_bridge.model_variant import ModelError, variant_mjcf
 
 __all__ = ["DEFAULT_MODEL_PATH", "JOINT_NAMES", "SIDES", "BipedSim", "simulated_robot"]
@@ -36,17 +37,6 @@ def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:
     if i < 0:
         raise RobotModelError(f"'{name}' not in model")
     return int(i)
-
-
-def robot_description(robot: RobotDescription | str | Path | None) -> RobotDescription:
-    """``robot`` as a description (a name or YAML path is loaded; None: the package's
-    biped); RobotModelError naming the file and field of a bad YAML."""
-    if isinstance(robot, RobotDescription):
-        return robot
-    try:
-        return load_robot(robot)
-    except RobotDescriptionError as exc:
-        raise RobotModelError(str(exc)) from None
 
 
 def sole_size(model: mujoco.MjModel,

@@ -27,6 +27,7 @@ from cp_walking.description.robot import (
     RobotDescription,
     RobotDescriptionError,
     load_robot,
+    robot_yaml,
 )
 
 FOOTSTEP_PLANNER_PARAMS = (
@@ -75,12 +76,14 @@ def node_robot(node: str, values: Mapping[str, Any]) -> RobotDescription:
 
 
 def robot_values(node: str, specs: tuple[ParamSpec, ...], values: Mapping[str, Any],
-                 robot: RobotDescription) -> dict[str, Any]:
-    """``values`` with the robot YAML's ``parameters`` for ``node`` on top (validated as the
-    node's), and an empty ``joints`` replaced by the robot's joint order."""
+                 robot: RobotDescription,
+                 overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``values`` with the robot YAML's ``parameters`` for ``node`` on top, then
+    ``overrides`` (validated as the node's), and an empty ``joints`` (``[]`` or ``['']``)
+    replaced by the robot's joint order."""
     from cp_walking.core.params import validate_params
 
-    own = dict(robot.parameters.get(node, {}))
+    own = {**robot.parameters.get(node, {}), **(overrides or {})}
     out = validate_params(node, specs, {**values, **own}) if own else dict(values)
     if "joints" in out and out["joints"] in ([], [""]):
         out["joints"] = list(robot.joints)
@@ -139,14 +142,16 @@ def check_graph(params: Mapping[str, Mapping[str, Any]],
                 plan: FootstepPlan | None = None) -> None:
     """The checks across parameters and nodes of one graph (``params``: validated values by
     node name; the nodes absent are skipped). ParameterError naming node and parameter."""
-    robots = {node: load_robot(v.get("robot", DEFAULT_ROBOT)) for node, v in params.items()
+    # the robots by YAML path (not parsed again: the nodes' validation loaded them)
+    robots = {node: robot_yaml(v.get("robot", DEFAULT_ROBOT)) for node, v in params.items()
               if node in ROBOT_NODES}
-    if len({r.path for r in robots.values()}) > 1:
+    if len(set(robots.values())) > 1:
         raise ParameterError("parameter 'robot' must be the same for every node, got "
                              + ", ".join(f"{n}: {params[n].get('robot')!r}" for n in robots))
     for node in ("zmp_admittance_controller", "sim_bridge"):
         if node in params and params[node].get("joints") not in (None, [], [""]):
-            check_joints(node, params[node]["joints"], robots.get(node))
+            check_joints(node, params[node]["joints"],
+                         load_robot(robots[node]) if node in robots else None)
     if "sim_bridge" in params:
         check_rate(params["sim_bridge"]["rate"])
         offset = params["sim_bridge"]["model_com_offset"]
@@ -192,13 +197,8 @@ def validate_graph(params_file: str | Path = DEFAULT_PARAMS_FILE,
         load_node_params(node, tables[node], params_file)
         over = dict((overrides or {}).get(node, {}))
         values = load_node_params(node, tables[node], params_file, over)
-        robot = node_robot(node, values)
-        own = robot.parameters.get(node, {})
-        if own:  # the robot's own parameters over the file's; an override over both
-            values = load_node_params(node, tables[node], params_file, {**own, **over})
-        if "joints" in values and values["joints"] in ([], [""]):
-            values["joints"] = list(robot.joints)
-        out[node] = values
+        # the robot's own parameters over the file's; an override over both
+        out[node] = robot_values(node, tables[node], values, node_robot(node, values), over)
     if plan is None and "footstep_planner" in out:
         plan = load_planner_plan(out["footstep_planner"])
     check_graph(out, plan)

@@ -106,6 +106,17 @@ def read_world_constants(path: str | Path = DEFAULT_MODEL_PATH) -> tuple[float, 
     return g, float(numeric.get("data", "nan"))
 
 
+def robot_description(robot: RobotDescription | str | Path | None) -> RobotDescription:
+    """``robot`` as a description (a name or YAML path is loaded; None: the package's
+    biped); RobotModelError naming the file and field of a bad YAML."""
+    if isinstance(robot, RobotDescription):
+        return robot
+    try:
+        return load_robot(robot)
+    except RobotDescriptionError as exc:
+        raise RobotModelError(str(exc)) from None
+
+
 def mujoco_to_pin_q(qpos: NDArray[np.float64]) -> NDArray[np.float64]:
     """MuJoCo qpos (pos, quat wxyz, joints) -> pinocchio q (pos, quat xyzw, joints)."""
     q = require_finite("qpos", qpos).copy()
@@ -174,10 +185,7 @@ class RobotModel:
         """Build the free-flyer model of ``robot`` (a description, a robot name or YAML path;
         None: the package's biped) from its MJCF, or from the MJCF at ``model_path`` with
         the robot's names, and check the joint order."""
-        try:
-            desc = robot if isinstance(robot, RobotDescription) else load_robot(robot)
-        except RobotDescriptionError as exc:
-            raise RobotModelError(str(exc)) from None
+        desc = robot_description(robot)
         path = Path(model_path) if model_path is not None else desc.model_path
         model = pin.buildModelFromMJCF(str(path))
         names = tuple(model.names[2:])
