@@ -192,11 +192,10 @@ class WholeBodyStage:
         progress. A foot in flight re-targets from where it is: the move of its footprint is
         blended in over the rest of the swing (:func:`~cp_walking.core.control.swing.
         retarget_offset`), so its pose and velocity stay continuous."""
-        old = self.schedule
         self.schedule = GaitSchedule(plan, self.config.min_double_support)
         self.plan_revision = revision
-        step, status = self._seen
-        if status is SwingStatus.SWINGING and 0.0 <= step < len(old.steps):
+        step, status = self._seen  # a revision keeps the number of steps
+        if status is SwingStatus.SWINGING and 0 <= step < len(self.schedule.steps):
             was = self._swing_end()
             to = self.schedule.steps[step].swing_to
             d = (to.x - was[0], to.y - was[1], to.yaw - was[2])
