@@ -116,3 +116,23 @@ def test_talos_as_a_node_graph_is_the_in_process_walk() -> None:
     assert n == 3000
     for col in ("com", "com_true", "cp", "zmp_desired", "com_cmd"):
         assert np.array_equal(ref.log.column(col)[:n], res.log.column(col)), col
+
+
+def test_a_bad_robot_is_refused_by_name_before_anything_runs(capsys) -> None:
+    """Every new input path of the robot: the CLI flag (exit 2, one line), the node parameter
+    (ParameterError naming node and value) and the launcher (exit 2 before any process)."""
+    from cp_walking.app.cli import main as cli_main
+    from cp_walking.app.launch.graph import run_launch
+    from cp_walking.core.errors import ParameterError
+    from cp_walking.ros.node_params import validate_graph
+
+    for argv in (["simulate", "--robot", "nao"], ["suite", "--robot", "nao", "--quick"]):
+        assert cli_main(argv) == 2
+        err = capsys.readouterr().err
+        assert "bad robot nao" in err and "unknown robot 'nao'" in err, err
+    with pytest.raises(ParameterError, match="node 'cp_controller': parameter 'robot' = 'nao'"):
+        validate_graph(overrides={"cp_controller": {"robot": "nao"}})
+    with pytest.raises(ParameterError, match="must be the same for every node"):
+        validate_graph(overrides={"cp_controller": {"robot": "talos"}})
+    res = run_launch(PAPER, "extended", "lockstep", 1.0, progress=False, robot="nao")
+    assert res.code == 2 and "unknown robot 'nao'" in res.message, res.message
