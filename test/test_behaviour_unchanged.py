@@ -2,18 +2,26 @@
 12): every logged column (a hash) and every metric, to the bit.
 
 ``test/data/paper_walk_recorded.json`` holds the walk of the code before the rework (commit
-6d97824), recorded once per MuJoCo version: MuJoCo's own numerics differ in the last digits
-between releases (4.0.1 vs 4.1.0: the mean CP error differs by 2.5e-11 mm), so the bits are only
-comparable within one version. On a version that was not recorded the test still checks every
-metric to 1e-6 (relative) against the newest recorded one, and says so.
+6d97824), recorded per numeric platform: MuJoCo's own numerics differ in the last digits
+between releases (4.0.1 vs 4.1.0: the mean CP error differs by 2.5e-11 mm), and so do the SIMD
+kernels that numpy, MuJoCo and Eigen pick for the CPU at run time (the same MuJoCo 4.1.0 on an
+x86-64-v3 CPU (AVX2) and on the CPU of the first recording: 7e-5 relative in the mean ZMP
+tracking error, 2.7e-5 in the mean CP error y of the LIP walk, as contact chatter amplifies a
+last-digit difference). The bits are only comparable on one platform, :func:`platform_key`:
+the MuJoCo version and the CPU's x86-64 level. On a platform that was not recorded the test
+checks every metric to :data:`CROSS_PLATFORM_REL` (relative) against the newest recording of the
+same MuJoCo version (else the newest of all), and says so.
 
-A change that is meant to alter the walk must re-record the file, saying why in its commit.
+A change that is meant to alter the walk must re-record the file, saying why in its commit:
+``python test/test_behaviour_unchanged.py --record`` adds (or replaces) this platform's entry.
+Entries keyed by a MuJoCo version alone were recorded on a CPU that was not named.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from pathlib import Path
 
 import mujoco
@@ -24,8 +32,11 @@ from cp_walking.app.runner import run_walk
 from cp_walking.core.params import CONFIG_DIR
 from cp_walking.core.plan.footsteps import load_plan
 
-RECORDED = json.loads((Path(__file__).parent / "data" / "paper_walk_recorded.json").read_text())
-
+RECORD_FILE = Path(__file__).parent / "data" / "paper_walk_recorded.json"
+RECORDED: dict = json.loads(RECORD_FILE.read_text())
+LAWS = ("lip", "extended")
+#: metric tolerance across platforms: 14x the largest difference measured between two CPUs
+CROSS_PLATFORM_REL = 1e-3
 
 #: log columns and metrics added after the recording, with the value every tick of an
 #: undisturbed walk has (no step adjustment: the planner's plan throughout)
@@ -33,13 +44,29 @@ ADDED_COLUMNS = {"plan_revision": 0.0}
 ADDED_METRICS = {"plan_revisions": 0}
 
 
-def _key(version: str) -> tuple[int, ...]:
-    return tuple(int(p) for p in version.split(".") if p.isdigit())
+def cpu_level() -> str:
+    """The x86-64 micro-architecture level numpy detected (``x86-64-v4`` with AVX-512,
+    ``-v3`` with AVX2 and FMA), or the machine name elsewhere."""
+    features = getattr(getattr(np, "_core", np.core), "_multiarray_umath").__cpu_features__
+    for level in ("X86_V4", "X86_V3", "X86_V2"):
+        if features.get(level):
+            return f"x86-64-v{level[-1]}"
+    import platform
+    return platform.machine() or "unknown"
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("law", ["lip", "extended"])
-def test_the_paper_walk_is_bit_identical(law: str) -> None:
+def platform_key() -> str:
+    """The key of this numeric platform in the recording: ``MUJOCO_VERSION/CPU_LEVEL``."""
+    return f"{mujoco.__version__}/{cpu_level()}"
+
+
+def _version(key: str) -> tuple[int, ...]:
+    return tuple(int(p) for p in key.split("/")[0].split(".") if p.isdigit())
+
+
+def paper_walk(law: str) -> dict:
+    """The paper walk with ``law``: its tick count, the scalar metrics (the added ones checked
+    and removed) and the SHA-256 of every recorded log column."""
     res = run_walk(load_plan(CONFIG_DIR / "paper_plan.yaml"), law)
     digest = hashlib.sha256()
     for col in sorted(res.log.data):
@@ -50,17 +77,38 @@ def test_the_paper_walk_is_bit_identical(law: str) -> None:
     metrics = {k: v for k, v in res.metrics.items() if isinstance(v, (int, float, bool))}
     for k, v in ADDED_METRICS.items():
         assert metrics.pop(k) == v, k
-    version = mujoco.__version__
-    if version in RECORDED:
-        want = RECORDED[version][law]
-        assert res.log.n == want["n"]
-        assert metrics == want["metrics"]
-        assert digest.hexdigest() == want["sha_all"]
+    return {"n": res.log.n, "metrics": metrics, "sha_all": digest.hexdigest()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", LAWS)
+def test_the_paper_walk_is_bit_identical(law: str) -> None:
+    got, key = paper_walk(law), platform_key()
+    if key in RECORDED:
+        want = RECORDED[key][law]
+        assert got["n"] == want["n"]
+        assert got["metrics"] == want["metrics"]
+        assert got["sha_all"] == want["sha_all"]
         return
-    newest = max(RECORDED, key=_key)
-    want = RECORDED[newest][law]
-    assert res.log.n == want["n"], f"MuJoCo {version} (not recorded; compared with {newest})"
-    assert metrics.keys() == want["metrics"].keys()
+    same = [k for k in RECORDED if k.split("/")[0] == mujoco.__version__]
+    ref = max(same or RECORDED, key=_version)
+    want = RECORDED[ref][law]
+    where = f"platform {key} (not recorded; compared with {ref})"
+    assert got["n"] == want["n"], where
+    assert got["metrics"].keys() == want["metrics"].keys()
     for k, v in want["metrics"].items():
-        assert metrics[k] == pytest.approx(v, rel=1e-6, abs=1e-9), \
-            f"{k} on MuJoCo {version} (not recorded; compared with {newest})"
+        assert got["metrics"][k] == pytest.approx(v, rel=CROSS_PLATFORM_REL, abs=1e-9), \
+            f"{k} on {where}"
+
+
+def record() -> None:
+    """Add or replace this platform's entry of the recording (``--record``)."""
+    RECORDED[platform_key()] = {law: paper_walk(law) for law in LAWS}
+    RECORD_FILE.write_text(json.dumps(RECORDED, indent=1, sort_keys=True) + "\n")
+    print(f"recorded {platform_key()} in {RECORD_FILE}")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--record"]:
+        raise SystemExit(f"usage: python {Path(__file__).name} --record")
+    record()

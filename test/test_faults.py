@@ -154,8 +154,16 @@ def test_a_fall_detected_by_the_controller_exits_1_before_the_ground_truth(
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 def test_a_fall_the_controller_misses_ends_at_the_ground_truth(tmp_path: Path,
                                                                mode: str) -> None:
-    """The fall detector's thresholds at their maxima (it never fires before the robot is on
-    the floor): the ground truth ends the run, the bridge steps nothing after it."""
+    """The fall detector's thresholds at their maxima: the ground truth ends the run at the
+    tick it trips, and the bridge steps nothing after it.
+
+    What the design guarantees is the end of the run, not the detector's silence: a robot
+    tumbling over may still trip a criterion at its maximum (a CP metres off while the
+    estimator's velocity spikes at an impact) just before a body touches the floor. In
+    lockstep the run is deterministic and the detector stays silent until the ground truth; in
+    real time the control runs decimated on extrapolated commands, so the trajectory differs
+    from run to run, and a detection, when there is one, must fall within the hold after
+    which it would have ended the run itself (then the ground truth came first)."""
     params = tmp_path / "params.yaml"
     text = DEFAULT_PARAMS_FILE.read_text()
     for name, high in (("fall_cp_distance", "5.0"), ("fall_tilt", "1.57"),
@@ -166,11 +174,11 @@ def test_a_fall_the_controller_misses_ends_at_the_ground_truth(tmp_path: Path,
     assert rep["gt_fallen"] is True, log[-2000:]
     assert rc == 1 and m["fell"] is True, log[-2000:]
     assert BY_GROUND_TRUTH in m["fall_detected_by"], m
-    if BY_CONTROLLER in m["fall_detected_by"]:
-        # the robot on the floor may trip a criterion at its maximum too (a tilt near 90 deg,
-        # a CP metres off while it slides): never before the ground truth. In real time the
-        # launcher may hear of it first, so the order of the list is not the test.
-        assert m["fall_detection"]["t"] >= m["fall_ground_truth_t"] - 1e-9, m
+    detection = m["fall_detection"]
+    if mode == "lockstep":
+        assert detection is None or detection["t"] >= m["fall_ground_truth_t"] - 1e-9, m
+    elif detection is not None:
+        assert m["fall_ground_truth_t"] <= detection["t"] + FALL_HOLD_S + 1e-9, m
     fell_at = m["sim_bridge"]["fell_at_tick"]
     assert m["sim_bridge"]["ticks"] == fell_at  # nothing stepped after the fall
     assert m["duration_s"] <= fell_at * 1e-3 + 1e-9  # up to the first fall detected
