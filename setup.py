@@ -50,10 +50,13 @@ setup(
         "example-robot-data>=5,<7",
     ],
     extras_require={"dev": ["pytest>=8", "ruff>=0.6", "websockets>=12", "import-linter>=2.1",
-                            "mypy>=1.10",
+                            "mypy>=1.10", "ray>=2.40,<3",
                             "types-PyYAML", "colcon-core", "colcon-ros",
                             "colcon-python-setup-py", "colcon-package-information",
                             "colcon-bash"],
+                    # cp-walking campaign --backend ray (cp_walking.app.campaign.backends,
+                    # imported only there): runs on an existing Ray cluster
+                    "ray": ["ray>=2.40,<3"],
                     # build tools of the interface package resource/cp_walking_msgs (rosidl,
                     # ament_cmake): cp_walking/bootstrap.py builds it into the venv
                     "msgs": ["ros-jazzy-ament-cmake", "ros-jazzy-ament-cmake-python",

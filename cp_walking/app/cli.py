@@ -4,6 +4,8 @@
 ``cp-walking launch``: the same walk as a ROS 2 node graph (see ``cp_walking.app.launch.graph``).
 ``cp-walking suite``: every plan of ``config/suite`` with each CP law, one table (see
 ``cp_walking.app.suite``).
+``cp-walking campaign``: plans x CP laws x sensor seeds (x model error, x pushes), success
+rates with Wilson intervals, resumable (see ``cp_walking.app.campaign``).
 ``cp-walking push-test``: the largest survived push impulse per direction, law and step
 adjustment, by bisection (see ``cp_walking.app.push_test``).
 """
@@ -140,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     from cp_walking.app.suite import add_parser as add_suite_parser
 
     add_suite_parser(sub)
+    from cp_walking.app.campaign.cli import add_parser as add_campaign_parser
+
+    add_campaign_parser(sub)
     from cp_walking.app.push_test import add_parser as add_push_test_parser
 
     add_push_test_parser(sub)

@@ -1,0 +1,160 @@
+"""Where a campaign's runs execute: local processes (the default) or an existing Ray cluster.
+
+Both backends call :func:`cp_walking.app.campaign.runs.execute_run` on each spec, the longest
+plans first (for balance), and hand every finished run to the caller's ``on_done`` in the
+parent process as it completes; only the parent writes the store. A run's result does not
+depend on where it ran (each run is deterministic), so the order in which runs finish does
+not matter: the table is built from the records in campaign order.
+
+``on_done(spec, record, wall_time_s, failure)``: ``record`` is the run's record, or None with
+``failure`` the message when the run could not be executed at all (a worker process died):
+such a run is not a result and is not stored, so a later campaign retries it.
+
+Ray is imported only by :class:`RayBackend` (``pip install cp_walking[ray]``).
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import socket
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from typing import Any, Protocol
+
+from cp_walking.app.campaign.runs import CampaignError, RunSpec, execute_run
+
+OnDone = Callable[[RunSpec, "dict[str, Any] | None", float, "str | None"], None]
+
+
+class Backend(Protocol):
+    """Executes runs and reports each as it finishes."""
+
+    #: ``local`` or ``ray``
+    name: str
+
+    def describe(self) -> str:
+        """What runs where, for the start line (``2 local processes``)."""
+        ...
+
+    def run(self, specs: Sequence[RunSpec], on_done: OnDone) -> None:
+        """Execute every spec; ``on_done`` once per spec, in the parent, as each finishes."""
+        ...
+
+
+def _balanced(specs: Sequence[RunSpec]) -> list[RunSpec]:
+    """The specs, the longest plans first (stable: campaign order among equals)."""
+    return sorted(specs, key=lambda s: -s.plan.duration)
+
+
+def _failure(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}"
+
+
+class LocalBackend:
+    """A pool of ``jobs`` spawned processes (fresh interpreters: nothing forked mid-state); one
+    job runs in this process."""
+
+    name = "local"
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = jobs
+
+    def describe(self) -> str:
+        return f"{self.jobs} local process{'es' if self.jobs > 1 else ''}"
+
+    def run(self, specs: Sequence[RunSpec], on_done: OnDone) -> None:
+        todo = _balanced(specs)
+        if self.jobs <= 1 or len(todo) <= 1:
+            for spec in todo:
+                try:
+                    record, wall = execute_run(spec)
+                except Exception as exc:  # noqa: BLE001 - reported, not stored
+                    on_done(spec, None, 0.0, _failure(exc))
+                    continue
+                on_done(spec, record, wall, None)
+            return
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(self.jobs, len(todo)), mp_context=ctx) as pool:
+            futures: dict[Future, RunSpec] = {pool.submit(execute_run, s): s for s in todo}
+            for fut in as_completed(futures):
+                try:
+                    record, wall = fut.result()
+                except Exception as exc:  # noqa: BLE001 - e.g. the worker process died
+                    on_done(futures[fut], None, 0.0, _failure(exc))
+                    continue
+                on_done(futures[fut], record, wall, None)
+
+
+def check_address(address: str) -> None:
+    """CampaignError unless a TCP connection to ``address`` (``HOST:PORT``, optionally
+    ``ray://``; ``auto`` is left to Ray) opens within 3 s: an unreachable cluster is named
+    before anything runs."""
+    if address == "auto":
+        return
+    target = address.removeprefix("ray://")
+    host, sep, port = target.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise CampaignError(f"--address {address}: expected HOST:PORT (the head node's GCS "
+                            "address that `ray start --head` prints) or auto")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=3.0):
+            pass
+    except OSError as exc:
+        raise CampaignError(f"--address {address}: cannot reach a Ray cluster there "
+                            f"({exc.strerror or exc})") from None
+
+
+class RayBackend:
+    """Each run a Ray task (one CPU) on the cluster at ``address``; :meth:`connect` first."""
+
+    name = "ray"
+
+    def __init__(self, address: str) -> None:
+        self.address = address
+        self._ray: Any = None
+
+    def connect(self) -> None:
+        """Check the address, import Ray and join the cluster; CampaignError (exit 2) if Ray
+        is not installed or the cluster cannot be reached."""
+        check_address(self.address)
+        try:
+            import ray
+        except ImportError:
+            raise CampaignError("--backend ray: Ray is not installed (pip install "
+                                "'cp_walking[ray]', or pip install ray)") from None
+        try:
+            ray.init(address=self.address, logging_level=logging.WARNING,
+                     log_to_driver=False, configure_logging=True)
+        except Exception as exc:  # noqa: BLE001 - Ray raises ConnectionError, RuntimeError, ...
+            raise CampaignError(f"--address {self.address}: cannot join the Ray cluster: "
+                                f"{_failure(exc)}") from None
+        self._ray = ray
+
+    def describe(self) -> str:
+        if self._ray is None:
+            return f"the Ray cluster at {self.address}"
+        cpus = self._ray.cluster_resources().get("CPU", 0)
+        return f"the Ray cluster at {self.address} ({cpus:g} CPUs)"
+
+    def run(self, specs: Sequence[RunSpec], on_done: OnDone) -> None:
+        if self._ray is None:
+            self.connect()
+        ray = self._ray
+        # a worker that dies is retried (runs are deterministic); a walk that raises is a
+        # record, not an exception, so there is nothing else to retry
+        task = ray.remote(num_cpus=1, max_retries=2)(execute_run)
+        pending = {task.remote(s): s for s in _balanced(specs)}
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    spec = pending.pop(ref)
+                    try:
+                        record, wall = ray.get(ref)
+                    except Exception as exc:  # noqa: BLE001 - the task could not complete
+                        on_done(spec, None, 0.0, _failure(exc))
+                        continue
+                    on_done(spec, record, wall, None)
+        finally:
+            ray.shutdown()  # this driver only: the cluster keeps running

@@ -1,0 +1,316 @@
+"""The runs of a campaign: what one run is, how its key is made, and executing it.
+
+A run is one :func:`cp_walking.app.runner.run_walk` of a plan with a CP law, the sensor-noise
+seed ``seed`` (the ``sim_bridge`` parameter ``sensor_seed``), optionally a model error drawn
+for that seed (:func:`draw_model_error`), optionally a push scenario. It is deterministic in
+what :func:`run_key` hashes: the plan file's content, the law, the seed, the draw, the params
+file's content, the robot (name, YAML and model file content) and the pushes. The code of the
+package is not part of the key: a store made before a change of the controller holds the old
+controller's runs (start a new store for a new controller).
+
+A :class:`RunSpec` carries the plan, the params file's text and the pushes themselves (not
+their paths), so that a worker on another machine needs only the package installed
+(:func:`materialise_params` writes the params text to a file of its own there).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import re
+import tempfile
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cp_walking.app.evaluation.metrics import METRIC_KEYS
+from cp_walking.app.suite import SuitePlan
+from cp_walking.core.errors import CpWalkingError
+from cp_walking.core.plan.footsteps import FootstepPlan
+from sim_bridge.disturbance import Push
+from sim_bridge.model_variant import MODEL_ERROR_PARAMS, ModelError
+
+#: bump when the meaning of a key changes (a store of another version shares no run)
+KEY_VERSION = 1
+#: the model-error draws' own random stream (ASCII "MODL"): a generator seeded with
+#: (STREAM_TAG, seed) is independent of the sensor noise's, which is seeded with the seed alone
+STREAM_TAG = 0x4D4F444C
+#: ``sensor_seed``'s range (sim_bridge/sensor_model.py)
+SEED_MAX = 2**31 - 1
+
+
+class CampaignError(CpWalkingError, ValueError):
+    """A bad argument of ``cp-walking campaign`` (exit code 2); the message names it."""
+
+
+# ---------------------------------------------------------------- seeds
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """The seeds of ``--seeds``: ``N`` gives 1..N (N >= 1), ``A-B`` gives A..B (A <= B);
+    CampaignError naming the value otherwise."""
+    s = text.strip()
+    if m := re.fullmatch(r"(\d+)", s):
+        n = int(m.group(1))
+        if n < 1:
+            raise CampaignError(f"--seeds {text}: need at least one seed (N >= 1, or A-B)")
+        lo, hi = 1, n
+    elif m := re.fullmatch(r"(\d+)\s*-\s*(\d+)", s):
+        lo, hi = int(m.group(1)), int(m.group(2))
+        if lo > hi:
+            raise CampaignError(f"--seeds {text}: empty range ({lo} > {hi}); write A-B with "
+                                "A <= B")
+    else:
+        raise CampaignError(f"--seeds {text!r}: expected N (seeds 1 to N) or A-B (seeds A to "
+                            "B), non-negative integers")
+    if hi > SEED_MAX:
+        raise CampaignError(f"--seeds {text}: seeds go up to {SEED_MAX} (sensor_seed)")
+    return tuple(range(lo, hi + 1))
+
+
+# ---------------------------------------------------------------- model error
+
+
+def _param_limit(name: str) -> float:
+    spec = next(p for p in MODEL_ERROR_PARAMS if p.name == name)
+    assert spec.maximum is not None
+    return float(spec.maximum)
+
+
+@dataclass(frozen=True)
+class ModelErrorBounds:
+    """Half-widths of the uniform model-error draws: ``mass`` (model_mass_scale in
+    [1 - mass, 1 + mass]), ``com`` [m] (each component of model_com_offset in [-com, com]),
+    ``length`` (model_length_scale in [1 - length, 1 + length])."""
+
+    mass: float = 0.1
+    com: float = 0.01
+    length: float = 0.01
+
+    def check(self) -> None:
+        """CampaignError unless every bound is finite, >= 0 and keeps the draws within the
+        sim_bridge parameters' ranges (sim_bridge/model_variant.py)."""
+        for option, value, limit in (
+                ("--mass-error", self.mass, _param_limit("model_mass_scale") - 1.0),
+                ("--com-error", self.com, _param_limit("model_com_offset")),
+                ("--length-error", self.length, _param_limit("model_length_scale") - 1.0)):
+            if not (math.isfinite(value) and 0.0 <= value <= limit + 1e-12):
+                raise CampaignError(f"{option} {value}: must be within [0, {limit:g}]")
+
+    def as_dict(self) -> dict[str, float]:
+        """The bounds by name, for the JSON's settings."""
+        return dataclasses.asdict(self)
+
+
+def draw_model_error(seed: int, bounds: ModelErrorBounds) -> ModelError:
+    """The model error of ``seed``: uniform within ``bounds``, a pure function of (seed,
+    bounds), so a seed gives the same simulated robot on every plan and law (a paired
+    comparison). Five uniforms in [-1, 1) from numpy's Generator seeded with
+    (:data:`STREAM_TAG`, seed), scaled by the bounds: mass, CoM x, y, z, length."""
+    u = np.random.default_rng([STREAM_TAG, seed]).uniform(-1.0, 1.0, size=5)
+    com = tuple(float(bounds.com * v) for v in u[1:4])
+    return ModelError(mass_scale=float(1.0 + bounds.mass * u[0]),
+                      com_offset=(com[0], com[1], com[2]),
+                      length_scale=float(1.0 + bounds.length * u[4]))
+
+
+def model_error_dict(error: ModelError | None) -> dict[str, Any] | None:
+    """A draw as recorded (mass_scale, com_offset [m], length_scale); None: no draw."""
+    if error is None:
+        return None
+    return {"mass_scale": error.mass_scale, "com_offset": list(error.com_offset),
+            "length_scale": error.length_scale}
+
+
+# ---------------------------------------------------------------- specs and keys
+
+
+@dataclass(frozen=True)
+class PushScenario:
+    """One value of the push axis: a name (the scenario file's stem, ``none`` for no push)
+    and its pushes."""
+
+    name: str
+    pushes: tuple[Push, ...] = ()
+
+
+NO_PUSH = PushScenario("none")
+
+
+def _sha(data: bytes | str) -> str:
+    return hashlib.sha256(data.encode() if isinstance(data, str) else data).hexdigest()
+
+
+def robot_fingerprint(robot: str) -> str:
+    """Hash of the robot's name, YAML content and model file content (a robot of the package
+    or a YAML path; the robot must load: RobotDescriptionError otherwise)."""
+    from cp_walking.description.robot import load_robot
+
+    desc = load_robot(robot)
+    return _sha(b"\0".join((robot.encode(), desc.path.read_bytes(),
+                            desc.model_path.read_bytes())))
+
+
+def run_key(plan_sha: str, law: str, seed: int, model_error: ModelError | None,
+            params_sha: str, robot_sha: str, pushes: Sequence[Push]) -> str:
+    """The run's key: the SHA-256 of everything that determines it (module docstring), as
+    canonical JSON (floats written exactly)."""
+    doc = {"version": KEY_VERSION, "plan": plan_sha, "law": law, "seed": seed,
+           "model_error": model_error_dict(model_error), "params": params_sha,
+           "robot": robot_sha, "pushes": [dataclasses.asdict(p) for p in pushes]}
+    return _sha(json.dumps(doc, sort_keys=True, allow_nan=False))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs, and its key (:func:`run_key`)."""
+
+    plan_name: str
+    plan_file: str
+    plan: FootstepPlan  #: validated for the robot
+    law: str
+    seed: int
+    model_error: ModelError | None
+    push: PushScenario
+    params_text: str
+    robot: str
+    key: str
+
+    def overrides(self) -> dict[str, dict[str, Any]]:
+        """run_walk's overrides: the seed and the draw (none: the params file's model
+        error) in the ``sim_bridge`` section."""
+        sim: dict[str, Any] = {"sensor_seed": self.seed}
+        if self.model_error is not None:
+            sim.update(model_mass_scale=self.model_error.mass_scale,
+                       model_com_offset=list(self.model_error.com_offset),
+                       model_length_scale=self.model_error.length_scale)
+        return {"sim_bridge": sim}
+
+    def label(self) -> str:
+        """``05_stride_30cm extended seed 7`` (plus the push scenario when there is one)."""
+        push = "" if self.push.name == NO_PUSH.name else f" push {self.push.name}"
+        return f"{self.plan_name} {self.law} seed {self.seed}{push}"
+
+
+def make_specs(plans: Sequence[SuitePlan], laws: Sequence[str], seeds: Sequence[int],
+               bounds: ModelErrorBounds | None, scenarios: Sequence[PushScenario],
+               params_file: str | Path, robot: str) -> list[RunSpec]:
+    """Every run, in table order: plan, push scenario, law, seed. ``bounds`` None: no model
+    error (the params file's own). Reads the plan and params files' content for the keys."""
+    params_text = Path(params_file).read_text()
+    params_sha, robot_sha = _sha(params_text), robot_fingerprint(robot)
+    draws = {s: None if bounds is None else draw_model_error(s, bounds) for s in seeds}
+    specs = []
+    for p in plans:
+        plan_sha = _sha(p.path.read_bytes())
+        for sc in scenarios:
+            for law in laws:
+                for seed in seeds:
+                    key = run_key(plan_sha, law, seed, draws[seed], params_sha, robot_sha,
+                                  sc.pushes)
+                    specs.append(RunSpec(p.name, str(p.path), p.plan, law, seed, draws[seed],
+                                         sc, params_text, robot, key))
+    return specs
+
+
+def check_pushes(scenarios: Iterable[PushScenario], plans: Iterable[SuitePlan]) -> None:
+    """CampaignError for a push at a step that a plan does not have (before any run)."""
+    for p in plans:
+        for sc in scenarios:
+            for push in sc.pushes:
+                if push.at_step is not None and push.at_step >= len(p.plan.steps):
+                    raise CampaignError(f"push scenario {sc.name}: a push at step "
+                                        f"{push.at_step}, but the plan {p.name} has "
+                                        f"{len(p.plan.steps)} steps (0..{len(p.plan.steps) - 1})")
+
+
+# ---------------------------------------------------------------- executing one run
+
+
+def materialise_params(text: str) -> Path:
+    """A file holding ``text`` (the params file of the campaign), under the temporary folder
+    and named by its hash; written atomically, so concurrent workers may share it."""
+    folder = Path(tempfile.gettempdir()) / "cp_walking_campaign"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"params-{_sha(text)[:20]}.yaml"
+    if not path.is_file() or path.read_text() != text:
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    return path
+
+
+def strict_json(v: Any) -> Any:  # noqa: ANN401 - any metrics value
+    """``v`` with non-finite floats as None, tuples as lists and numpy scalars as Python
+    numbers (what strict JSON holds, and what reading it back gives)."""
+    if isinstance(v, Mapping):
+        return {str(k): strict_json(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [strict_json(x) for x in v]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def fall_cause(metrics: Mapping[str, Any] | None, walked: bool,
+               error: str | None) -> str | None:
+    """Why a run did not walk: ``raised`` (run_walk raised), the controller's fall-detection
+    criterion (capture_point, tilt, com_drop, no_contact), ``ground_truth`` (a fall only the
+    simulator saw), ``stopped_short`` (no fall, steps missing); None when it walked."""
+    if error is not None or metrics is None:
+        return "raised"
+    if walked:
+        return None
+    if metrics.get("fell"):
+        detection = metrics.get("fall_detection")
+        return str(detection["criterion"]) if detection else "ground_truth"
+    return "stopped_short"
+
+
+def run_record(spec: RunSpec, metrics: Mapping[str, Any] | None,
+               error: str | None = None) -> dict[str, Any]:
+    """The record of one run: plan, law, seed, model_error, pushes, key, walked, cause,
+    error, fell, steps ("done/planned"), then every metric of ``simulate`` (None after an
+    error). Strict-JSON values, equal to the record read back from the store."""
+    planned = len(spec.plan.steps)
+    m: dict[str, Any] = dict(metrics) if metrics is not None else {
+        **{k: None for k in METRIC_KEYS}, "fell": True, "steps_planned": planned}
+    fell = bool(m["fell"])
+    done = m.get("steps_completed")
+    walked = error is None and not fell and done == m["steps_planned"]
+    rec: dict[str, Any] = {
+        "plan": spec.plan_name, "plan_file": spec.plan_file, "law": spec.law,
+        "seed": spec.seed, "model_error": model_error_dict(spec.model_error),
+        "pushes": spec.push.name, "key": spec.key, "walked": walked,
+        "cause": fall_cause(metrics, walked, error), "error": error, "fell": fell,
+        "steps": f"{'-' if done is None else done}/{m['steps_planned']}"}
+    rec.update({k: v for k, v in m.items() if k not in rec})
+    return json.loads(json.dumps(strict_json(rec), allow_nan=False))
+
+
+def execute_run(spec: RunSpec) -> tuple[dict[str, Any], float]:
+    """Walk one run; its record (:func:`run_record`) and the wall time [s]. A walk that raises
+    is a record with cause ``raised`` and the message; anything failing outside the walk
+    (the params file cannot be written) raises, and the run is not a result."""
+    from cp_walking.app.runner import run_walk
+
+    params_path = materialise_params(spec.params_text)
+    t0 = time.perf_counter()
+    try:
+        res = run_walk(spec.plan, spec.law, params_path, pushes=spec.push.pushes,
+                       overrides=spec.overrides(), robot=spec.robot)
+        metrics: dict[str, Any] | None = {**res.metrics, "late_liftoffs": res.late_liftoffs}
+        error = None
+    except Exception as exc:  # noqa: BLE001 - any failure of a walk is a result, not a crash
+        metrics, error = None, f"{type(exc).__name__}: {exc}"
+    return run_record(spec, metrics, error), time.perf_counter() - t0
