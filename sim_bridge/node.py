@@ -42,6 +42,7 @@ from cp_walking.core.errors import InputError, ParameterError
 from cp_walking.core.pipeline import initial_configuration
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
+from cp_walking.core.state import GT
 from cp_walking.ros.cdr import decode_f64_array
 from cp_walking.ros.errors import CdrError
 from cp_walking.ros.messages import (
@@ -274,7 +275,8 @@ class SimBridgeNode(GraphNode):
         gt[4:7] = sim.true_com_velocity()
         gt[7:10] = pos
         gt[10:14] = quat
-        gt[14] = float(self.fallen)
+        gt[GT["fallen"]] = float(self.fallen)
+        gt[GT["sole_tilt"]], gt[GT["sole_edge"]] = sim.sole_contact_truth()
         self.p_gt.publish(GROUND_TRUTH_LAYOUT.pack_raw(gt, self._gt_enc))
 
     def _send_sensors(self) -> None:

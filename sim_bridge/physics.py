@@ -21,7 +21,13 @@ from cp_walking.description import MODEL_PATH as DEFAULT_MODEL_PATH
 from cp_walking.description.robot import RobotDescription
 from sim_bridge.model_variant import ModelError, variant_mjcf
 
-__all__ = ["DEFAULT_MODEL_PATH", "JOINT_NAMES", "SIDES", "BipedSim", "simulated_robot"]
+__all__ = ["DEFAULT_MODEL_PATH", "JOINT_NAMES", "LOADED_SOLE_FORCE", "SIDES", "BipedSim",
+           "simulated_robot"]
+
+#: [N] a sole whose floor contacts push harder than this carries load
+#: (:meth:`BipedSim.sole_contact_truth`): 4 % of the biped's weight, below the estimator's
+#: contact-off threshold (25 N)
+LOADED_SOLE_FORCE = 20.0
 
 
 def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
@@ -246,6 +252,34 @@ class BipedSim:
         soles touches the floor (the one fall detector of the bridge and the in-process loop;
         the controller's :mod:`~cp_walking.core.control.fall_detection` uses the sensors)."""
         return bool(self.data.qpos[2] < fall_height) or self.non_foot_floor_contact()
+
+    def sole_contact_truth(self) -> tuple[float, float]:
+        """(tilt [rad], on an edge 1/0) of the soles that carry load on the floor (ground
+        truth, evaluation only: the controller never sees it).
+
+        ``tilt`` is the largest angle between a loaded sole's normal and the vertical (0 when
+        no sole carries load); a sole is *on an edge* when it carries load on at most two
+        contact points: its support is then a line or a point and it can rotate about it (a
+        sole flat on the floor has four, one at each corner of its box). A sole is loaded when
+        its floor contacts push with more than :data:`LOADED_SOLE_FORCE` [N] in all."""
+        d, m = self.data, self.model
+        floor, cf = self._floor, self._cf
+        points = dict.fromkeys(self._sole_geom.values(), 0)
+        force = dict.fromkeys(self._sole_geom.values(), 0.0)
+        for k, (a, b) in enumerate(d.contact.geom.tolist()):
+            g = b if a == floor else a if b == floor else -1
+            if g in points:
+                mujoco.mj_contactForce(m, d, k, cf)
+                if cf[0] > 0.0:
+                    points[g] += 1
+                    force[g] += float(cf[0])
+        tilt, edge = 0.0, 0.0
+        for g, f in force.items():
+            if f > LOADED_SOLE_FORCE:
+                tilt = max(tilt, float(np.arccos(min(1.0, float(d.geom_xmat[g][8])))))
+                if points[g] <= 2:
+                    edge = 1.0
+        return tilt, edge
 
     def sole_floor_force_truth(self, side: str) -> float:
         """Sum of the normal contact forces between this sole and the floor (N)."""

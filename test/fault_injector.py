@@ -38,6 +38,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cp_walking.core.model.robot_model import JOINT_NAMES
 from cp_walking.core.sensors import TICK_NS
+from cp_walking.core.state import GT
 from cp_walking.ros import messages as M
 from cp_walking.ros.cdr import decode_f64_array
 from cp_walking.ros.ros_common import GRAPH_QOS, LeanLoop, LoopNode, ns_to_time
@@ -79,7 +80,7 @@ class Injector(LoopNode):
         _, data = decode_f64_array(raw)
         tick = round(data[0] / (TICK_NS * 1e-9))
         self.report["gt_last_tick"] = max(self.report["gt_last_tick"], tick)
-        self.report["gt_fallen"] = bool(self.report["gt_fallen"] or data[-1] > 0.5)
+        self.report["gt_fallen"] = bool(self.report["gt_fallen"] or data[GT["fallen"]] > 0.5)
 
     def _on_cmd(self, raw: bytes) -> None:
         labels, data = decode_f64_array(raw)

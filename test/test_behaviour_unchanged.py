@@ -39,15 +39,20 @@ LAWS = ("lip", "extended")
 CROSS_PLATFORM_REL = 1e-3
 
 #: log columns and metrics added after the recording, with the value every tick of an
-#: undisturbed walk has (no step adjustment: the planner's plan throughout)
-ADDED_COLUMNS = {"plan_revision": 0.0}
+#: undisturbed walk has (no step adjustment: the planner's plan throughout), or None for a
+#: new evaluation-only reading (the soles' ground truth) that is not part of the hash
+ADDED_COLUMNS: dict[str, float | None] = {"plan_revision": 0.0, "sole_tilt": None,
+                                          "sole_edge": None}
 ADDED_METRICS = {"plan_revisions": 0}
 
 
 def cpu_level() -> str:
     """The x86-64 micro-architecture level numpy detected (``x86-64-v4`` with AVX-512,
     ``-v3`` with AVX2 and FMA), or the machine name elsewhere."""
-    features = getattr(getattr(np, "_core", np.core), "_multiarray_umath").__cpu_features__
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:  # numpy < 2
+        from numpy.core._multiarray_umath import __cpu_features__ as features
     for level in ("X86_V4", "X86_V3", "X86_V2"):
         if features.get(level):
             return f"x86-64-v{level[-1]}"
@@ -71,7 +76,8 @@ def paper_walk(law: str) -> dict:
     digest = hashlib.sha256()
     for col in sorted(res.log.data):
         if col in ADDED_COLUMNS:
-            assert np.all(res.log.column(col) == ADDED_COLUMNS[col]), col
+            value = ADDED_COLUMNS[col]
+            assert value is None or np.all(res.log.column(col) == value), col
             continue
         digest.update(res.log.column(col).tobytes())
     metrics = {k: v for k, v in res.metrics.items() if isinstance(v, (int, float, bool))}
@@ -87,7 +93,7 @@ def test_the_paper_walk_is_bit_identical(law: str) -> None:
     if key in RECORDED:
         want = RECORDED[key][law]
         assert got["n"] == want["n"]
-        assert got["metrics"] == want["metrics"]
+        assert {k: got["metrics"][k] for k in want["metrics"]} == want["metrics"]
         assert got["sha_all"] == want["sha_all"]
         return
     same = [k for k in RECORDED if k.split("/")[0] == mujoco.__version__]
@@ -95,7 +101,7 @@ def test_the_paper_walk_is_bit_identical(law: str) -> None:
     want = RECORDED[ref][law]
     where = f"platform {key} (not recorded; compared with {ref})"
     assert got["n"] == want["n"], where
-    assert got["metrics"].keys() == want["metrics"].keys()
+    assert got["metrics"].keys() >= want["metrics"].keys()  # metrics added since: not compared
     for k, v in want["metrics"].items():
         assert got["metrics"][k] == pytest.approx(v, rel=CROSS_PLATFORM_REL, abs=1e-9), \
             f"{k} on {where}"

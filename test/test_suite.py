@@ -17,8 +17,8 @@ from cp_walking.core.plan.footsteps import load_plan, plan_to_dict, straight_pla
 pytestmark = pytest.mark.slow  # ROS processes, a graph or full walks: not in the fast tier
 
 SUITE = sorted(suite.suite_dir().glob("*.yaml"))
-HEADER = ["plan", "law", "fell", "steps", "mean|e_x|", "mm", "mean|e_y|", "mm", "max|e_x|", "mm",
-          "max|e_y|", "mm", "ZMP", "in", "SP"]
+HEADER = ("plan law fell steps mean|e_x| mm step|e_x| mm mean|e_y| mm max|e_x| mm true|e_x| mm "
+          "p_d in SP tilt deg on edge CoP in SP").split()
 
 
 def _one_step_plan(path: Path, side: str, t_step: float = 0.6) -> Path:
@@ -135,10 +135,15 @@ def test_markdown_table_columns() -> None:
     row = {"plan": "x", "law": "extended", "fell": False, "walked": False, "error": None,
            "steps_completed": 3, "steps_planned": 4, "cp_error_mean_abs_x_mm": 1.234,
            "cp_error_mean_abs_y_mm": 2.0, "cp_error_max_abs_x_mm": 10.06,
-           "cp_error_max_abs_y_mm": float("nan"), "zmp_in_support_fraction": 0.9876}
+           "cp_error_stepping_mean_abs_x_mm": 2.345, "cp_error_mean_abs_x_mm_true": float("nan"),
+           "zmp_desired_in_support_fraction": 0.5, "sole_tilt_max_deg": 0.0432,
+           "sole_edge_fraction": 0.04, "zmp_in_support_fraction": 0.9876}
     lines = suite.format_table([row], markdown=True).splitlines()
-    assert lines[0] == ("| plan | law | fell | steps | mean abs e_x [mm] | mean abs e_y [mm] | "
-                        "max abs e_x [mm] | max abs e_y [mm] | ZMP in SP (fraction) |")
-    assert lines[1].count("---") == 9
-    assert lines[2] == "| x | extended | no | 3/4 | 1.23 | 2.00 | 10.1 | - | 0.988 |"
+    assert lines[0] == ("| plan | law | fell | steps | mean abs e_x [mm] | stepping mean abs e_x "
+                        "[mm] | mean abs e_y [mm] | max abs e_x [mm] | true-CP mean abs e_x [mm] "
+                        "| p_d in SP (fraction) | max sole tilt [deg] | sole on edge (fraction) "
+                        "| CoP in SP (fraction) |")
+    assert lines[1].count("---") == 13
+    assert lines[2] == ("| x | extended | no | 3/4 | 1.23 | 2.35 | 2.00 | 10.1 | - | 0.500 | "
+                        "0.04 | 0.040 | 0.988 |")
     assert lines[-1] == "0 of 1 runs walked (no fall, all steps); 1 stopped short"

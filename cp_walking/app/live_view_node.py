@@ -56,6 +56,7 @@ from cp_walking.core.params import ParamSpec
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.sensors import TICK_NS
 from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS
+from cp_walking.core.state import GT as _G
 from cp_walking.ros import cdr
 from cp_walking.ros.messages import (
     CP_COMMAND,
@@ -117,7 +118,6 @@ VIEW_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 STATE_VIEW_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
                             reliability=ReliabilityPolicy.BEST_EFFORT,
                             durability=DurabilityPolicy.VOLATILE)
-_G = {n: i for i, n in enumerate(GROUND_TRUTH_LAYOUT.names)}
 _S = {n: i for i, n in enumerate(STATE_FIELDS)}
 _C = {n: i for i, n in enumerate(CP_COMMAND_FIELDS)}
 #: view-side failure classes: bad input is logged and skipped, anything else is a bug

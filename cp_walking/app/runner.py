@@ -162,7 +162,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
             commands.push(wb.joints, tick)
             fallen = fallen or sim.has_fallen(fall_height)  # ground truth: evaluation only
             logger.append(state, cmd, wb.com_target[:2], wb.ik_ok, sim.true_com(),
-                          sim.true_com_velocity(), fallen)
+                          sim.true_com_velocity(), fallen, sim.sole_contact_truth())
             if frame_hook is not None:
                 frame_hook(tick, sim)
         elif sim.has_fallen(fall_height):  # between control ticks: the last row says so

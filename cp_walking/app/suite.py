@@ -40,17 +40,22 @@ if TYPE_CHECKING:
 LAWS = ("lip", "extended")
 #: plan names (file stems) that ``--quick`` keeps
 QUICK_PLANS = ("01_paper", "02_paper_no_double_support", "11_turn_arc_left_15deg")
-#: (header, markdown header, row key, format) of each table column
+#: (header, markdown header, row key, format) of each table column (what the headers mean:
+#: :data:`cp_walking.app.evaluation.table.LEGEND`)
 COLUMNS: tuple[tuple[str, str, str, str], ...] = (
     ("plan", "plan", "plan", "s"),
     ("law", "law", "law", "s"),
     ("fell", "fell", "fell", "yes/no"),
     ("steps", "steps", "steps", "s"),
     ("mean|e_x| mm", "mean abs e_x [mm]", "cp_error_mean_abs_x_mm", ".2f"),
+    ("step|e_x| mm", "stepping mean abs e_x [mm]", "cp_error_stepping_mean_abs_x_mm", ".2f"),
     ("mean|e_y| mm", "mean abs e_y [mm]", "cp_error_mean_abs_y_mm", ".2f"),
     ("max|e_x| mm", "max abs e_x [mm]", "cp_error_max_abs_x_mm", ".1f"),
-    ("max|e_y| mm", "max abs e_y [mm]", "cp_error_max_abs_y_mm", ".1f"),
-    ("ZMP in SP", "ZMP in SP (fraction)", "zmp_in_support_fraction", ".3f"),
+    ("true|e_x| mm", "true-CP mean abs e_x [mm]", "cp_error_mean_abs_x_mm_true", ".2f"),
+    ("p_d in SP", "p_d in SP (fraction)", "zmp_desired_in_support_fraction", ".3f"),
+    ("tilt deg", "max sole tilt [deg]", "sole_tilt_max_deg", ".2f"),
+    ("on edge", "sole on edge (fraction)", "sole_edge_fraction", ".3f"),
+    ("CoP in SP", "CoP in SP (fraction)", "zmp_in_support_fraction", ".3f"),
 )
 
 
@@ -208,7 +213,7 @@ def _cell(row: dict[str, Any], key: str, fmt: str) -> str:
     if key == "steps":
         done = row["steps_completed"]
         return f"{'-' if done is None else done}/{row['steps_planned']}"
-    v = row[key]
+    v = row.get(key)
     if fmt == "yes/no":
         return "yes" if v else "no"
     if v is None or (isinstance(v, float) and not math.isfinite(v)):

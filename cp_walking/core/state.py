@@ -316,3 +316,15 @@ def check_state(state: EstimatedState) -> None:
 
 _STATE_VECTORS = ("com", "com_vel", "cp", "zmp", "force", "moment_terms", "left_foot",
                   "right_foot")
+
+
+#: the simulator's ground truth of one tick (evaluation only: ``/sim/ground_truth``, the
+#: in-process loop's log): CoM [m], CoM velocity [m/s], pelvis position [m] and quaternion
+#: (w, x, y, z), the fallen flag (pelvis below fall_height or a non-foot floor contact), the
+#: largest tilt of a loaded sole [rad] and a loaded sole on an edge (1/0)
+GROUND_TRUTH_FIELDS = (
+    "t", "com_x", "com_y", "com_z", "com_vel_x", "com_vel_y", "com_vel_z",
+    "base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz", "fallen",
+    "sole_tilt", "sole_edge")
+#: index of each field of :data:`GROUND_TRUTH_FIELDS`
+GT = {name: i for i, name in enumerate(GROUND_TRUTH_FIELDS)}

@@ -34,6 +34,8 @@ from cp_walking.core.sensors import NS_PER_S, TICK_NS, SensorFrame, stamp_to_sec
 from cp_walking.core.state import (
     CONTACT_CODES,
     CP_COMMAND_FIELDS,
+    GROUND_TRUTH_FIELDS,
+    GT,
     PHASE_CODES,
     STATE_FIELDS,
     SWING_CODES,
@@ -69,11 +71,10 @@ FT_FRAME = {"left": "left_foot_ft_site", "right": "right_foot_ft_site"}  # MJCF 
 # --- labelled arrays --------------------------------------------------------------------------
 #: admittance output besides the joints: CoM target [m] of (21)-(22) and the IK status (1/0)
 COM_COMMAND_LAYOUT = LabelledLayout(("t", "com_x", "com_y", "com_z", "ik_ok"))
-#: MuJoCo ground truth (evaluation only): CoM [m], CoM velocity [m/s], pelvis position [m] and
-#: quaternion (w, x, y, z), fallen flag (pelvis below fall_height or a non-foot floor contact)
-GROUND_TRUTH_LAYOUT = LabelledLayout((
-    "t", "com_x", "com_y", "com_z", "com_vel_x", "com_vel_y", "com_vel_z",
-    "base_x", "base_y", "base_z", "base_qw", "base_qx", "base_qy", "base_qz", "fallen"))
+#: MuJoCo ground truth (evaluation only), :data:`~cp_walking.core.state.GROUND_TRUTH_FIELDS`
+GROUND_TRUTH_LAYOUT = LabelledLayout(GROUND_TRUTH_FIELDS)
+#: the ground truth of bags recorded before the sole readings (read with those as NaN)
+GROUND_TRUTH_LAYOUT_V1 = LabelledLayout(GROUND_TRUTH_FIELDS[:GT["sole_tilt"]])
 
 
 def tick_of_seconds(t: float) -> int:

@@ -24,7 +24,7 @@ from cp_walking.app.evaluation.metrics import WalkLog, log_from_rows, walk_metri
 from cp_walking.core.errors import PlanError
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.core.plan.footsteps import FootstepPlan, plan_from_yaml
-from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS
+from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.description.robot import load_robot
 from cp_walking.ros import messages as m
 from cp_walking.ros.bags.reader import (
@@ -36,7 +36,7 @@ from cp_walking.ros.bags.reader import (
     iter_raw,
     open_bag,
 )
-from cp_walking.ros.errors import MessageError
+from cp_walking.ros.errors import LabelError, MessageError
 from cp_walking.ros.ros_common import LabelledLayout
 
 ROW_TOPICS: dict[str, tuple[str, m.RecordCodec | LabelledLayout]] = {
@@ -87,6 +87,19 @@ def _plan(info: BagInfo) -> FootstepPlan:
         raise BagError(f"{info.folder}: the recorded footstep plan is invalid: {exc}") from None
 
 
+def unpack_row(key: str, layout: m.RecordCodec | LabelledLayout, raw: bytes,
+                topic: str) -> np.ndarray:
+    """One row of ``topic``; a ground truth recorded before the sole readings
+    (:data:`~cp_walking.ros.messages.GROUND_TRUTH_LAYOUT_V1`) gets them as NaN."""
+    try:
+        return layout.unpack_raw(raw, topic)
+    except LabelError:
+        if key != "gt":
+            raise
+        old = m.GROUND_TRUTH_LAYOUT_V1.unpack_raw(raw, topic)
+        return np.concatenate([old, np.full(len(GT) - len(old), np.nan)])
+
+
 def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
              controller: str | None = None) -> BagRun:
     """Rows by tick from the bag; BagError if a needed topic is missing or malformed."""
@@ -112,7 +125,7 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
     for raw in iter_raw(info, by_topic):
         key, layout = by_topic[raw.topic]
         try:
-            a = layout.unpack_raw(raw.data, raw.topic)
+            a = unpack_row(key, layout, raw.data, raw.topic)
         except ValueError as exc:
             raise BagError(f"{info.folder}: {exc}") from None
         found[key].setdefault(m.tick_of_seconds(float(a[0])), a)
@@ -121,7 +134,7 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
     complete = 0
     while complete < n_max and all(complete in d for d in found.values()):
         complete += 1
-    fallen = sorted(k for k, a in found["gt"].items() if a[-1] > 0.5)
+    fallen = sorted(k for k, a in found["gt"].items() if a[GT["fallen"]] > 0.5)
     fallen_at = fallen[0] if fallen else None
     n = complete if fallen_at is None else min(complete, fallen_at + 1)
     if n == 0:

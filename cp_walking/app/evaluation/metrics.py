@@ -17,7 +17,7 @@ from cp_walking.core.model.robot_model import read_foot_geometry, read_world_con
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
-from cp_walking.core.state import CpCommand, EstimatedState
+from cp_walking.core.state import GT, CpCommand, EstimatedState
 from cp_walking.description.robot import load_robot
 
 #: which CP each error is computed with (the same for both laws, whatever CP the law uses)
@@ -32,9 +32,12 @@ METRIC_KEYS = (
     "cp_error_max_abs_x_mm", "cp_error_max_abs_y_mm",
     "cp_error_mean_abs_x_mm_true", "cp_error_mean_abs_y_mm_true",
     "cp_error_max_abs_x_mm_true", "cp_error_max_abs_y_mm_true",
+    "cp_error_stepping_mean_abs_x_mm", "cp_error_stepping_mean_abs_y_mm",
+    "cp_error_stepping_mean_abs_x_mm_true", "cp_error_stepping_mean_abs_y_mm_true",
     "com_estimation_error_max_mm", "com_estimation_error_mean_mm",
     "zmp_in_support_fraction", "zmp_desired_in_support_fraction", "zmp_projected_fraction",
     "zmp_tracking_error_mean_abs_x_mm", "zmp_tracking_error_mean_abs_y_mm",
+    "sole_tilt_max_deg", "sole_edge_fraction",
     "ik_unreachable_ticks", "plan_revisions", "duration_s",
 )
 
@@ -50,7 +53,7 @@ LOG_COLUMNS = {
     "zmp": 2, "zmp_valid": 1, "zmp_desired": 2, "zmp_projected": 2, "projected": 1,
     "contact": 1, "zmp_in_support": 1, "zmp_desired_in_support": 1, "com_cmd": 2,
     "ik_ok": 1, "fallen": 1, "in_window": 1, "steps_completed": 1, "sp_lo": 2, "sp_hi": 2,
-    "plan_revision": 1,
+    "plan_revision": 1, "sole_tilt": 1, "sole_edge": 1,
 }
 
 
@@ -59,6 +62,9 @@ class WalkLog:
     """Preallocated per-tick log; ``row(k)`` views are written by the loop without allocation."""
 
     capacity: int
+    #: (first, last) sim time [s] of the stepping phase: from the first step's start to the
+    #: last step's end (the plan window without its initial stance and final rest)
+    stepping: tuple[float, float] = (np.nan, np.nan)
     data: dict[str, np.ndarray] = field(init=False)
     n: int = 0
 
@@ -90,8 +96,9 @@ class WalkLogger:
 
     def __init__(self, capacity: int, plan: FootstepPlan, walk_start: float, g: float,
                  sole: tuple[float, float]) -> None:
-        self.log = WalkLog(capacity)
         self.schedule = GaitSchedule(plan)
+        self.log = WalkLog(capacity, (walk_start + plan.t_init,
+                                      walk_start + self.schedule.walk_end))
         self.walk_start = walk_start
         self.walk_end = walk_start + self.schedule.end_time
         self.g = g
@@ -99,10 +106,12 @@ class WalkLogger:
 
     def append(self, state: EstimatedState, cmd: CpCommand, com_cmd_xy: ArrayLike,
                ik_ok: bool, com_true: NDArray[np.float64], v_true: NDArray[np.float64],
-               fallen: bool) -> None:
+               fallen: bool, sole: tuple[float, float]) -> None:
         """One row: the estimator's state, the CP command, the commanded CoM (x, y) [m] and
-        the IK flag of the whole-body stage, MuJoCo's CoM [m] and its velocity [m/s], and the
-        latched fall flag."""
+        the IK flag of the whole-body stage, MuJoCo's CoM [m] and its velocity [m/s], the
+        latched fall flag, and the soles' ground truth (largest tilt of a loaded sole [rad],
+        a loaded sole on an edge 1/0: :meth:`sim_bridge.physics.BipedSim.sole_contact_truth`;
+        NaN when unknown, as in a bag recorded before it existed)."""
         cp_true = com_true[:2] + v_true[:2] / np.sqrt(self.g / com_true[2])
         contact = state.contact
         lf, rf = state.left_foot.tolist(), state.right_foot.tolist()
@@ -125,7 +134,7 @@ class WalkLogger:
             steps_completed=self.schedule.steps_completed(tp),
             sp_lo=(min(v[0] for v in verts), min(v[1] for v in verts)) if verts else np.nan,
             sp_hi=(max(v[0] for v in verts), max(v[1] for v in verts)) if verts else np.nan,
-            plan_revision=cmd.plan_revision,
+            plan_revision=cmd.plan_revision, sole_tilt=sole[0], sole_edge=sole[1],
         )
 
 
@@ -143,14 +152,29 @@ def log_from_rows(plan: FootstepPlan, walk_start: float, rows: dict[str, np.ndar
         gt, com_cmd = rows["gt"][k], rows["com"][k]
         logger.append(EstimatedState.from_array(rows["state"][k]),
                       CpCommand.from_array(rows["cp"][k]), com_cmd[1:3], com_cmd[4] > 0.5,
-                      gt[1:4], gt[4:7], gt[14] > 0.5)
+                      gt[1:4], gt[4:7], gt[GT["fallen"]] > 0.5,
+                      (gt[GT["sole_tilt"]], gt[GT["sole_edge"]]))
     return logger.log
+
+
+def _mean_abs_mm(err: NDArray[np.float64], axis: int) -> float:
+    """Mean absolute value [mm] of column ``axis`` of errors [m]; NaN for no rows."""
+    return 1e3 * float(np.mean(np.abs(err[:, axis]))) if len(err) else float("nan")
 
 
 def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
     """Metrics over the ticks flagged ``in_window`` (the walk, from plan start to plan end).
 
     CP error = estimated CP minus xi_d (9); the ``_true`` keys use MuJoCo's ground-truth CP.
+    The ``cp_error_stepping_*`` keys average over the stepping phase only
+    (:attr:`WalkLog.stepping`: without the initial stance and the final rest, where the
+    error is small). ``zmp_desired_in_support_fraction`` is the fraction of ticks whose desired
+    ZMP p_d of the CP law lay inside the support polygon before the projection,
+    ``zmp_projected_fraction`` that the projection moved; ``zmp_in_support_fraction`` is the
+    *measured* centre of pressure in the polygon of the soles in contact, which physics keeps
+    inside flat soles (so it is nearly always 1). ``sole_tilt_max_deg`` and
+    ``sole_edge_fraction`` are MuJoCo's (ground truth): the largest tilt of a loaded sole and
+    the fraction of ticks with a loaded sole on an edge (NaN when the log has no such reading).
     ``fell`` is latched by the loop (pelvis too low, or a non-foot body touching the floor).
     """
     w = log.column("in_window") > 0.5
@@ -158,6 +182,11 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
         raise InputError("the log holds no tick inside the walk window")
     err = log.column("cp")[w] - log.column("xi_d")[w]
     err_true = log.column("cp_true")[w] - log.column("xi_d")[w]
+    t_all = log.column("t")
+    st = w & (t_all >= log.stepping[0] - 1e-9) & (t_all <= log.stepping[1] + 1e-9)
+    err_st = log.column("cp")[st] - log.column("xi_d")[st]
+    err_st_true = log.column("cp_true")[st] - log.column("xi_d")[st]
+    tilt, edge = log.column("sole_tilt")[w], log.column("sole_edge")[w]
     com_err = np.linalg.norm(log.column("com")[w] - log.column("com_true")[w], axis=1)
     t = log.column("t")
     # how far the measured ZMP lies from the projected desired ZMP (multi-body effects)
@@ -178,6 +207,10 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
         "cp_error_mean_abs_y_mm_true": 1e3 * float(np.mean(np.abs(err_true[:, 1]))),
         "cp_error_max_abs_x_mm_true": 1e3 * float(np.max(np.abs(err_true[:, 0]))),
         "cp_error_max_abs_y_mm_true": 1e3 * float(np.max(np.abs(err_true[:, 1]))),
+        "cp_error_stepping_mean_abs_x_mm": _mean_abs_mm(err_st, 0),
+        "cp_error_stepping_mean_abs_y_mm": _mean_abs_mm(err_st, 1),
+        "cp_error_stepping_mean_abs_x_mm_true": _mean_abs_mm(err_st_true, 0),
+        "cp_error_stepping_mean_abs_y_mm_true": _mean_abs_mm(err_st_true, 1),
         "com_estimation_error_max_mm": 1e3 * float(np.max(com_err)),
         "com_estimation_error_mean_mm": 1e3 * float(np.mean(com_err)),
         "zmp_in_support_fraction": float(np.mean(log.column("zmp_in_support")[w] > 0.5)),
@@ -186,6 +219,8 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
         "zmp_projected_fraction": float(np.mean(log.column("projected")[w] > 0.5)),
         "zmp_tracking_error_mean_abs_x_mm": 1e3 * float(zmp_err_mean[0]),
         "zmp_tracking_error_mean_abs_y_mm": 1e3 * float(zmp_err_mean[1]),
+        "sole_tilt_max_deg": float(np.degrees(np.max(tilt))),
+        "sole_edge_fraction": float(np.mean(edge)),
         "ik_unreachable_ticks": int(np.sum(log.column("ik_ok") < 0.5)),
         # step adjustments (0: the planner's plan throughout)
         "plan_revisions": int(np.max(log.column("plan_revision"))) if log.n else 0,

@@ -51,7 +51,7 @@ from cp_walking.core.params import DEFAULT_PARAMS_FILE
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
-from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS
+from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.names import normalize_namespace
 from sim_bridge.disturbance import Push, PushError, PushSchedule, resolve_pushes
@@ -227,7 +227,8 @@ class _Observer:
                     self.last_row_ns = time.monotonic_ns()
                     if key == "gt":
                         self.last_tick = max(self.last_tick, k)
-                        if a[-1] > 0.5 and (self.fallen_at is None or k < self.fallen_at):
+                        if a[GT["fallen"]] > 0.5 and (self.fallen_at is None
+                                                   or k < self.fallen_at):
                             self.fallen_at = k
             return self.node.create_subscription(msg_type, topic, cb, GRAPH_QOS, raw=True)
 
