@@ -420,6 +420,10 @@ def test_reference_campaign(reference: dict, plan_dir: Path) -> None:
     assert cell["mean_abs_e_x_mm"]["median"] == pytest.approx(
         float(np.median([r["cp_error_mean_abs_x_mm"] for r in runs[2:]])))
     assert cell["ci95"] == pytest.approx(list(stats.wilson(2, 2)))
+    for key in ("stepping_mean_abs_e_x_mm", "true_mean_abs_e_x_mm", "sole_tilt_max_deg"):
+        assert cell[key]["median"] is not None and cell[key]["median"] > 0, key
+    assert cell["stepping_mean_abs_e_x_mm"]["median"] == pytest.approx(
+        float(np.median([r["cp_error_stepping_mean_abs_x_mm"] for r in runs[2:]])))
     err = reference["stderr"]
     assert "[campaign] 4 runs: 0 already in the store, 4 to run" in err
     assert "[campaign] 4/4 one_step extended seed 2: walked, 1/1 steps," in err

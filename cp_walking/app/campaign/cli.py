@@ -56,6 +56,11 @@ def _duration(seconds: float) -> str:
     return f"{s // 3600} h {s % 3600 // 60} min"
 
 
+def _n(count: int, word: str) -> str:
+    """``1 plan``, ``17 plans``."""
+    return f"{count} {word}{'' if count == 1 else 's'}"
+
+
 def _status(record: dict[str, Any]) -> str:
     if record["walked"]:
         return "walked"
@@ -186,8 +191,9 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         print(f"cp-walking campaign: {str(exc).replace(chr(10), '; ')}", file=sys.stderr)
         return 2
     s = settings
-    say(f"[campaign] {len(s['plans'])} plans x {len(s['laws'])} laws x {s['n_seeds']} seeds "
-        f"({s['seeds']})" + (f" x {len(s['pushes'])} push scenarios" if args.push_file else "")
+    say(f"[campaign] {_n(len(s['plans']), 'plan')} x {_n(len(s['laws']), 'law')} x "
+        f"{_n(s['n_seeds'], 'seed')} ({s['seeds']})"
+        + (f" x {_n(len(s['pushes']), 'push scenario')}" if args.push_file else "")
         + f", model error {s['model_error']}"
         + (f", store {Path(args.store) / 'campaign.sqlite'}" if args.store else ", no store"))
     try:
@@ -204,7 +210,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
                           records)
     if args.plot:
         report.plot(args.plot, cells, records,
-                    f"campaign: {len(s['plans'])} plans, seeds {s['seeds']}, model error "
+                    f"campaign: {_n(len(s['plans']), 'plan')}, seeds {s['seeds']}, model error "
                     f"{s['model_error']}")
         say(f"[campaign] plot written to {args.plot}")
     return 0 if all(r["walked"] for r in records) else 1

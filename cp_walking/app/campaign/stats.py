@@ -2,9 +2,10 @@
 
 A cell gathers the runs of one plan, law (and push scenario) over the seeds (and draws). A
 run *walked* when it did not fall and completed every planned step; the success rate is
-walked / runs with its Wilson 95 % interval, and the error statistics (median, 95th
-percentile, numpy's linear interpolation) are over the runs that walked only (None when none
-did, or when no walked run has the metric). ``falls_by_cause`` counts the runs that did not
+walked / runs with its Wilson 95 % interval, and the statistics of the CP errors and of the
+soles' ground truth (median, 95th percentile, numpy's linear interpolation: :data:`CELL_STATS`)
+are over the runs that walked only (None when none did, or when no walked run has the
+metric). ``falls_by_cause`` counts the runs that did not
 walk by their ``cause`` (:func:`cp_walking.app.campaign.runs.fall_cause`).
 """
 
@@ -19,14 +20,17 @@ import numpy as np
 #: the normal quantile of the 95 % interval (as written in the issue: 1.96, not 1.959964)
 Z95 = 1.96
 
-#: the cells' error statistics: JSON key -> the run metric [mm] it summarises
-ERROR_STATS = (
+#: the cells' statistics over the runs that walked: JSON key -> the run metric it summarises
+#: (CP errors [mm]; the soles' ground truth: largest tilt [deg], fraction of ticks on an edge)
+CELL_STATS = (
     ("mean_abs_e_x_mm", "cp_error_mean_abs_x_mm"),
     ("mean_abs_e_y_mm", "cp_error_mean_abs_y_mm"),
     ("stepping_mean_abs_e_x_mm", "cp_error_stepping_mean_abs_x_mm"),
     ("stepping_mean_abs_e_y_mm", "cp_error_stepping_mean_abs_y_mm"),
     ("true_mean_abs_e_x_mm", "cp_error_mean_abs_x_mm_true"),
     ("true_stepping_mean_abs_e_x_mm", "cp_error_stepping_mean_abs_x_mm_true"),
+    ("sole_tilt_max_deg", "sole_tilt_max_deg"),
+    ("sole_edge_fraction", "sole_edge_fraction"),
 )
 
 
@@ -78,7 +82,7 @@ def cell(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
                            "pushes": first["pushes"]}
     out.update(rate(records))
     causes = out.pop("falls_by_cause")
-    for name, metric in ERROR_STATS:
+    for name, metric in CELL_STATS:
         out[name] = quantiles(r.get(metric) for r in walked)
     out["falls_by_cause"] = causes
     out["errors"] = sorted({r["error"] for r in records if r["error"]})
