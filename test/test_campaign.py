@@ -361,6 +361,9 @@ def test_bad_input_exits_2_with_one_line(plan_dir: Path, tmp_path: Path) -> None
     plan = str(plan_dir / "one_step.yaml")
     bad_params = tmp_path / "bad_params.yaml"
     bad_params.write_text('"/**/cp_controller":\n  ros__parameters:\n    t_ech: -1.0\n')
+    late_push = tmp_path / "late_push.yaml"
+    late_push.write_text("pushes:\n  - {force: [0.0, 40.0, 0.0], duration: 0.1, "
+                         "at_phase: {step: 3, phase: mid_single_support}}\n")
     port = _free_port()
     cases = [
         (["--plans", str(tmp_path / "no_such_plan.yaml")], "no_such_plan.yaml"),
@@ -375,6 +378,8 @@ def test_bad_input_exits_2_with_one_line(plan_dir: Path, tmp_path: Path) -> None
         (["--plans", plan, "--robot", "no_such_robot"], "bad robot no_such_robot"),
         (["--plans", plan, "--model-error", "sample", "--mass-error", "0.9"], "--mass-error"),
         (["--plans", plan, "--push-file", str(tmp_path / "none.yaml")], "push file"),
+        (["--plans", plan, "--push-file", str(late_push)], "a push at step 3, but the plan "
+         "one_step has 1 steps"),
         (["--plans", plan, "--store", str(plan_dir / "one_step.yaml")], "--store"),
     ]
     for argv, culprit in cases:
@@ -449,13 +454,29 @@ def test_the_same_campaign_again_with_two_jobs_and_from_its_store(reference: dic
     assert ": walked, " not in err  # the second time nothing ran
 
 
+def _children(pid: int) -> list[int]:
+    return [int(c) for t in Path(f"/proc/{pid}/task").iterdir()
+            for c in (t / "children").read_text().split()]
+
+
+def _alive(pid: int) -> bool:
+    """The process exists and is not a zombie."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "\nState:\tZ" not in status
+
+
 @pytest.mark.slow
 def test_resume_after_sigkill_runs_only_the_missing_runs(reference: dict, plan_dir: Path,
                                                          tmp_path: Path) -> None:
+    """A campaign of 2 jobs killed with SIGKILL once it stored a run: its workers end, the
+    store is intact, and the restart runs only the missing runs."""
     store = tmp_path / "store"
     db = store / STORE_FILE
     argv = [*_cli(), "campaign", "--plans", str(plan_dir / "one_step.yaml"), *CAMPAIGN,
-            "--jobs", "1", "--store", str(store)]
+            "--jobs", "2", "--store", str(store)]
     log = (tmp_path / "first.err").open("w")
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=log)
 
@@ -475,9 +496,15 @@ def test_resume_after_sigkill_runs_only_the_missing_runs(reference: dict, plan_d
         assert proc.poll() is None, (tmp_path / "first.err").read_text()
         assert time.monotonic() < end
         time.sleep(0.02)
+    workers = _children(proc.pid)  # the pool's 2 workers (and its resource tracker)
+    assert len(workers) >= 2, workers
     proc.send_signal(signal.SIGKILL)
     assert proc.wait(30) == -signal.SIGKILL
     log.close()
+    end = time.monotonic() + 10  # the orphaned workers end themselves, mid-run or not
+    while any(_alive(p) for p in workers):
+        assert time.monotonic() < end, [p for p in workers if _alive(p)]
+        time.sleep(0.1)
     con = sqlite3.connect(db)
     assert con.execute("PRAGMA integrity_check").fetchone() == ("ok",)
     before = dict(con.execute("SELECT key, record || finished_at FROM runs"))

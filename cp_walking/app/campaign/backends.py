@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 import socket
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from typing import Any, Protocol
@@ -51,9 +54,26 @@ def _failure(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+#: [s] how often a pool worker checks that the campaign process is still there
+PARENT_POLL_S = 0.5
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Pool worker initializer: a daemon thread ends this worker (``os._exit``) once the
+    campaign process ``parent`` is gone, e.g. killed with SIGKILL, whose pool could not stop
+    its workers: an orphan would finish its run for nobody (its result is never stored) and
+    then wait forever."""
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 class LocalBackend:
-    """A pool of ``jobs`` spawned processes (fresh interpreters: nothing forked mid-state); one
-    job runs in this process."""
+    """A pool of ``jobs`` spawned processes (fresh interpreters: nothing forked mid-state),
+    each ending itself when this process is gone; one job runs in this process."""
 
     name = "local"
 
@@ -75,7 +95,9 @@ class LocalBackend:
                 on_done(spec, record, wall, None)
             return
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=min(self.jobs, len(todo)), mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=min(self.jobs, len(todo)), mp_context=ctx,
+                                 initializer=_exit_with_parent,
+                                 initargs=(os.getpid(),)) as pool:
             futures: dict[Future, RunSpec] = {pool.submit(execute_run, s): s for s in todo}
             for fut in as_completed(futures):
                 try:
