@@ -29,6 +29,7 @@ from cp_walking.app.campaign.runs import (
     CampaignError,
     ModelErrorBounds,
     PushScenario,
+    code_fingerprint,
     draw_model_error,
     execute_run,
     fall_cause,
@@ -168,15 +169,28 @@ def test_draws_are_within_bounds_deterministic_and_differ_between_seeds() -> Non
         ModelErrorBounds(length=-0.01).check()
 
 
+def test_the_code_fingerprint_follows_the_sources_that_walk(tmp_path: Path) -> None:
+    for rel in ("cp_walking/core/a.py", "sim_bridge/b.py", "cp_walking/app/campaign/c.py"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("x = 1\n")
+    first = code_fingerprint(tmp_path)
+    assert code_fingerprint(tmp_path) == first and len(first) == 64
+    assert code_fingerprint() != first  # the package's own sources
+    (tmp_path / "cp_walking/app/campaign/c.py").write_text("x = 2\n")  # does not walk
+    assert code_fingerprint(tmp_path) == first
+    (tmp_path / "sim_bridge/b.py").write_text("x = 2\n")
+    assert code_fingerprint(tmp_path) != first
+
+
 def test_the_key_changes_with_everything_that_determines_a_run(plan_dir: Path,
                                                                 tmp_path: Path) -> None:
     b = ModelErrorBounds()
-    base = ("p" * 64, "extended", 3, draw_model_error(3, b), "q" * 64, "r" * 64, ())
+    base = ("p" * 64, "extended", 3, draw_model_error(3, b), "q" * 64, "r" * 64, (), "c" * 64)
     key = run_key(*base)
     assert run_key(*base) == key and len(key) == 64
     push = Push((0.0, 30.0, 0.0), 0.1, at_time=1.2)
     for i, other in ((0, "x" * 64), (1, "lip"), (2, 4), (3, draw_model_error(4, b)), (3, None),
-                     (4, "y" * 64), (5, "z" * 64), (6, (push,))):
+                     (4, "y" * 64), (5, "z" * 64), (6, (push,)), (7, "d" * 64)):
         changed = list(base)
         changed[i] = other
         assert run_key(*changed) != key, i

@@ -4,9 +4,11 @@ A run is one :func:`cp_walking.app.runner.run_walk` of a plan with a CP law, the
 seed ``seed`` (the ``sim_bridge`` parameter ``sensor_seed``), optionally a model error drawn
 for that seed (:func:`draw_model_error`), optionally a push scenario. It is deterministic in
 what :func:`run_key` hashes: the plan file's content, the law, the seed, the draw, the params
-file's content, the robot (name, YAML and model file content) and the pushes. The code of the
-package is not part of the key: a store made before a change of the controller holds the old
-controller's runs (start a new store for a new controller).
+file's content, the robot (name, YAML and model file content), the pushes, and the code that
+walks (:func:`code_fingerprint`: the package's Python sources and the versions of MuJoCo,
+pinocchio and numpy, whose numerics the bits depend on). A store made before a change of the
+controller therefore shares no run with a campaign after it: the changed controller walks
+again, and the old records stay in the store under their own keys.
 
 A :class:`RunSpec` carries the plan, the params file's text and the pushes themselves (not
 their paths), so that a worker on another machine needs only the package installed
@@ -38,7 +40,9 @@ from sim_bridge.disturbance import Push
 from sim_bridge.model_variant import MODEL_ERROR_PARAMS, ModelError
 
 #: bump when the meaning of a key changes (a store of another version shares no run)
-KEY_VERSION = 1
+KEY_VERSION = 2
+#: the packages whose sources determine a walk (the campaign's own modules excluded)
+_CODE_ROOTS = ("cp_walking", "sim_bridge")
 #: the model-error draws' own random stream (ASCII "MODL"): a generator seeded with
 #: (STREAM_TAG, seed) is independent of the sensor noise's, which is seeded with the seed alone
 STREAM_TAG = 0x4D4F444C
@@ -158,13 +162,35 @@ def robot_fingerprint(robot: str) -> str:
                             desc.model_path.read_bytes())))
 
 
+def code_fingerprint(top: Path | None = None) -> str:
+    """Hash of the code a run executes: every ``*.py`` of the packages ``cp_walking`` and
+    ``sim_bridge`` under ``top`` (default: where this package is; path and content;
+    ``cp_walking/app/campaign`` excluded: it does not walk) and the versions of MuJoCo,
+    pinocchio and numpy."""
+    import mujoco
+    import pinocchio
+
+    top = Path(__file__).resolve().parents[3] if top is None else top
+    own = top / "cp_walking" / "app" / "campaign"
+    digest = hashlib.sha256()
+    for root in _CODE_ROOTS:
+        for path in sorted((top / root).rglob("*.py")):
+            if own in path.parents:
+                continue
+            digest.update(str(path.relative_to(top)).encode() + b"\0" + path.read_bytes())
+    for version in (mujoco.__version__, pinocchio.__version__, np.__version__):
+        digest.update(b"\0" + version.encode())
+    return digest.hexdigest()
+
+
 def run_key(plan_sha: str, law: str, seed: int, model_error: ModelError | None,
-            params_sha: str, robot_sha: str, pushes: Sequence[Push]) -> str:
+            params_sha: str, robot_sha: str, pushes: Sequence[Push], code_sha: str) -> str:
     """The run's key: the SHA-256 of everything that determines it (module docstring), as
     canonical JSON (floats written exactly)."""
     doc = {"version": KEY_VERSION, "plan": plan_sha, "law": law, "seed": seed,
            "model_error": model_error_dict(model_error), "params": params_sha,
-           "robot": robot_sha, "pushes": [dataclasses.asdict(p) for p in pushes]}
+           "robot": robot_sha, "pushes": [dataclasses.asdict(p) for p in pushes],
+           "code": code_sha}
     return _sha(json.dumps(doc, sort_keys=True, allow_nan=False))
 
 
@@ -206,6 +232,7 @@ def make_specs(plans: Sequence[SuitePlan], laws: Sequence[str], seeds: Sequence[
     error (the params file's own). Reads the plan and params files' content for the keys."""
     params_text = Path(params_file).read_text()
     params_sha, robot_sha = _sha(params_text), robot_fingerprint(robot)
+    code_sha = code_fingerprint()
     draws = {s: None if bounds is None else draw_model_error(s, bounds) for s in seeds}
     specs = []
     for p in plans:
@@ -214,7 +241,7 @@ def make_specs(plans: Sequence[SuitePlan], laws: Sequence[str], seeds: Sequence[
             for law in laws:
                 for seed in seeds:
                     key = run_key(plan_sha, law, seed, draws[seed], params_sha, robot_sha,
-                                  sc.pushes)
+                                  sc.pushes, code_sha)
                     specs.append(RunSpec(p.name, str(p.path), p.plan, law, seed, draws[seed],
                                          sc, params_text, robot, key))
     return specs
