@@ -20,9 +20,17 @@
   kv: with kv=300 the whole robot rocks on the stance ankle at about 9 Hz with a damping ratio
   of 0.08, and the CP loop drives that mode (measured: lateral ZMP std 7.6 mm standing on one
   foot under the CP law, T_ech = 0.1 s); kv=1000 damps it (0.4 mm).
-  Contact: solref="0.002 2" (stiff, over-damped sole/floor contact). The default-like
-  "0.01 1" lets the foot rock on the floor at about 2 Hz, lightly damped (ZMP std 0.78 mm
-  vs 0.02 mm standing on one foot with constant commands).
+  Contact: solref="0.002 2" (stiff, over-damped sole/floor contact), solimp="0.9 0.99 0.001"
+  (MuJoCo's default impedance at contact, 0.9). The default-like solref "0.01 1" lets the foot
+  rock on the floor at about 2 Hz, lightly damped (ZMP std 0.78 mm vs 0.02 mm standing on one
+  foot with constant commands). The impedance 0.95 used before 2026-12-18 made the constraint at
+  the sole box's corners twice as hard (softness (1 - d) / d = 0.053 instead of 0.111): the
+  load then leapt between the corners: on the CoM-bobbing plan the measured CoP jumped by more
+  than 3 cm within one tick 48 to 81 times per second of single support (19 to 28 with 0.9) and
+  a loaded sole was on an edge in 23 to 60 % of the ticks (8 to 9 %), and the extended and LIP
+  laws fell on 7 and 9 of 10 sensor seeds (test/perf/fall_trace.py; README "Sole contact").
+  The stiffness is the same (sim_bridge/sole_contact.py: 4.7 um of penetration under the
+  robot's weight, 2.6e5 N m/rad in roll).
   Collision: floor contype=1 conaffinity=1; robot geoms contype=0 conaffinity=1, so every robot
   geom touches the floor but no two robot geoms collide with each other.
 -->
@@ -40,7 +48,7 @@
     <joint type="hinge" armature="0.2" damping="2.0"/>
     <position kp="100000" kv="1000" forcerange="-400 400"/>
     <geom contype="0" conaffinity="1" condim="3" friction="1.0 0.005 0.0001"
-          solref="0.002 2" solimp="0.95 0.99 0.001" rgba="0.7 0.7 0.75 1"/>
+          solref="0.002 2" solimp="0.9 0.99 0.001" rgba="0.7 0.7 0.75 1"/>
     <default class="sole">
       <geom type="box" size="0.10 0.05 0.01" rgba="0.2 0.2 0.2 1"/>
     </default>

@@ -440,7 +440,7 @@ def build_mjcf(urdf_path: Path, nominal: Nominal | None = None) -> str:
     ET.SubElement(default, "joint", type="hinge", armature=_num(ARMATURE), damping=_num(DAMPING))
     ET.SubElement(default, "position", kp=_num(KP), kv=_num(KP * VELOCITY_LAG))
     ET.SubElement(default, "geom", contype="0", conaffinity="1", condim="3",
-                  friction="1.0 0.005 0.0001", solref="0.002 2", solimp="0.95 0.99 0.001",
+                  friction="1.0 0.005 0.0001", solref="0.002 2", solimp="0.9 0.99 0.001",
                   rgba="0.7 0.7 0.75 1")
     sole = ET.SubElement(default, "default", {"class": "sole"})
     ET.SubElement(sole, "geom", type="box", size=_vec(SOLE_HALF), rgba="0.2 0.2 0.2 1")
@@ -572,7 +572,8 @@ def header(links: dict[str, Link], joints: dict[str, Joint], nominal: Nominal,
         "Nominal posture (keyframe nominal): soles flat under the hips, base_link level, knees "
         f"{_num(k)} rad ({math.degrees(k):.1f} deg), the CoM above the sole centres at "
         f"nominal_com_height = {_num(nominal.com_height)} m.",
-        'Contact: solref="0.002 2", as in biped.xml. Collision: floor contype=1 conaffinity=1; '
+        'Contact: solref="0.002 2", solimp="0.9 0.99 0.001", as in biped.xml. Collision: floor '
+        "contype=1 conaffinity=1; "
         "robot geoms contype=0 conaffinity=1 (boxes and capsules bounding the URDF's collision "
         "meshes), so only the floor touches the robot.",
     ]
