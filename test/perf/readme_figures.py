@@ -1,16 +1,23 @@
-"""The README's sensitivity and model-error tables: the paper plan with one change at a time.
+"""The README's sensitivity and model-error tables: the paper plan with one change at a time,
+each change a campaign over sensor seeds.
 
 Each row is the default ``config/cp_walking.yaml`` with the listed parameter changes, walked
-in-process with both CP laws (two walks in parallel). Prints a Markdown table.
+with both CP laws at sensor seeds 1..N by ``cp-walking campaign`` (its store under ``--store``
+makes a rerun resume). Prints a Markdown table per set of rows: runs walked per law, the
+median stepping-phase and plan-window mean abs e_x, the median true-CP stepping error, and
+the ratio of the LIP and extended medians (stepping phase).
 
-    python test/perf/readme_figures.py [--rows sensitivity|model_error|all] [--jobs N]
+    python test/perf/readme_figures.py [--rows sensitivity|model_error|all] [--seeds N]
+                                       [--jobs N] [--store DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -52,52 +59,61 @@ MODEL_ERROR: dict[str, dict[str, Any]] = {
 }
 
 
-def walk(job: tuple[str, dict[str, Any], str]) -> tuple[str, str, dict]:
-    """One walk of the paper plan with the overrides ``{'node.param': value}``."""
-    from cp_walking.app.runner import run_walk
-    from cp_walking.core.plan.footsteps import load_plan
-
-    label, overrides, law = job
+def params_file(overrides: dict[str, Any], folder: Path, label: str) -> Path:
+    """The default params file with ``{'node.param': value}`` changed, written to ``folder``."""
     params = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text())
     for key, value in overrides.items():
         node, name = key.split(".")
         params[f"/**/{node}"]["ros__parameters"][name] = value
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "params.yaml"
-        path.write_text(yaml.safe_dump(params))
-        metrics = run_walk(load_plan(CONFIG_DIR / "paper_plan.yaml"), law, path).metrics
-    return label, law, metrics
+    path = folder / f"{''.join(c if c.isalnum() else '_' for c in label)}.yaml"
+    path.write_text(yaml.safe_dump(params))
+    return path
 
 
-def _cell(m: dict, key: str) -> str:
-    return "falls" if m["fell"] else f"{m[key]:.2f}"
+def campaign(params: Path, seeds: int, jobs: int, store: Path) -> dict[str, dict[str, Any]]:
+    """The paper plan with both laws at seeds 1..``seeds``: the JSON's cells by law."""
+    out = params.with_suffix(".json")
+    cmd = [sys.executable, "-m", "cp_walking.app.cli", "campaign", "--plans",
+           str(CONFIG_DIR / "suite" / "01_paper.yaml"), "--seeds", str(seeds), "--params",
+           str(params), "--jobs", str(jobs), "--store", str(store), "--json", str(out)]
+    subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL)
+    return {c["law"]: c for c in json.loads(out.read_text())["cells"]}
+
+
+def _median(cell: dict[str, Any], key: str) -> str:
+    v = cell[key]["median"]
+    return "-" if v is None else f"{v:.2f}"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rows", choices=("sensitivity", "model_error", "all"), default="all")
+    ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--store", type=Path, default=Path(tempfile.gettempdir()) / "readme_figures")
     args = ap.parse_args()
+    args.store.mkdir(parents=True, exist_ok=True)
     tables = {"sensitivity": SENSITIVITY, "model_error": MODEL_ERROR}
     for name, rows in tables.items():
         if args.rows not in (name, "all"):
             continue
-        jobs = [(label, over, law) for label, over in rows.items()
-                for law in ("lip", "extended")]
-        out: dict[str, dict[str, dict]] = {}
-        with ProcessPoolExecutor(args.jobs) as ex:
-            for label, law, m in ex.map(walk, jobs):
-                out.setdefault(label, {})[law] = m
-        print(f"\n{name}: change | LIP mean abs e_x | extended mean abs e_x | extended true CP "
-              "| LIP / extended")
-        print("|---|---|---|---|---|")
-        for label in rows:
-            lip, ext = out[label]["lip"], out[label]["extended"]
-            ratio = ("" if lip["fell"] or ext["fell"] else
-                     f"{lip['cp_error_mean_abs_x_mm'] / ext['cp_error_mean_abs_x_mm']:.2f}")
-            print(f"| {label} | {_cell(lip, 'cp_error_mean_abs_x_mm')} | "
-                  f"{_cell(ext, 'cp_error_mean_abs_x_mm')} | "
-                  f"{_cell(ext, 'cp_error_mean_abs_x_mm_true')} | {ratio} |")
+        print(f"\n{name} (paper plan, sensor seeds 1-{args.seeds}; medians over the walks that "
+              "walked):\n")
+        print("| change | walked LIP / extended | stepping e_x LIP / extended [mm] | plan-window "
+              "e_x LIP / extended [mm] | true-CP stepping e_x LIP / extended [mm] | LIP / "
+              "extended |")
+        print("|---|---|---|---|---|---|")
+        for label, over in rows.items():
+            c = campaign(params_file(over, args.store, label), args.seeds, args.jobs, args.store)
+            lip, ext = c["lip"], c["extended"]
+            a, b = (x["stepping_mean_abs_e_x_mm"]["median"] for x in (lip, ext))
+            ratio = "" if a is None or b is None else f"{a / b:.2f}"
+            print(f"| {label} | {lip['walked']}/{lip['runs']} / {ext['walked']}/{ext['runs']} | "
+                  f"{_median(lip, 'stepping_mean_abs_e_x_mm')} / "
+                  f"{_median(ext, 'stepping_mean_abs_e_x_mm')} | "
+                  f"{_median(lip, 'mean_abs_e_x_mm')} / {_median(ext, 'mean_abs_e_x_mm')} | "
+                  f"{_median(lip, 'true_stepping_mean_abs_e_x_mm')} / "
+                  f"{_median(ext, 'true_stepping_mean_abs_e_x_mm')} | {ratio} |", flush=True)
 
 
 if __name__ == "__main__":
