@@ -16,6 +16,7 @@ import pytest
 
 from cp_walking.app.launch.graph import executable
 from cp_walking.core.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
+from cp_walking.core.state import GT
 
 pytestmark = pytest.mark.slow  # ROS processes, a graph or full walks: not in the fast tier
 
@@ -285,7 +286,7 @@ def test_bridge_rejects_bad_commands_holds_on_timeout_and_never_emits_nan(
     assert "non-finite value(s) for ['left_knee']" in text
     assert "holding the last command" in text
     gt = np.array([m.data for m in truth])
-    assert np.all(np.isfinite(gt)) and gt[-1][-1] == 0.0  # held command: standing, not fallen
+    assert np.all(np.isfinite(gt)) and gt[-1][GT["fallen"]] == 0.0  # held: standing, not fallen
     assert all(np.all(np.isfinite(m.position)) for m in joint_states)
 
 
