@@ -270,6 +270,17 @@ def test_cells_and_table() -> None:
     assert md[2].startswith("| a | lip | 4 | 3 | 75.0 % [30.1, 95.4] | 2.00 (2.90) | 4.00 (5.80)")
 
 
+def test_the_plot_of_cells_that_all_walked(tmp_path: Path) -> None:
+    """At k = n = 20 the Wilson upper bound rounds to 1 - 2.2e-16, a hair below the rate: the
+    plot draws it (matplotlib refuses a negative error bar) instead of failing the campaign."""
+    assert stats.wilson(20, 20)[1] < 1.0
+    recs = [_record("a", law, s, True, e=1.0 + s / 10, step=2.0) for law in ("lip", "extended")
+            for s in range(1, 21)]
+    out = tmp_path / "all_walked.png"
+    report.plot(out, stats.cells(recs), recs)
+    assert out.stat().st_size > 0
+
+
 def test_a_run_that_raises_is_a_record(plan_dir: Path) -> None:
     """run_walk raising (here: a push on a body the robot does not have) gives a record with
     cause raised and the message, not an exception; nothing non-finite in it."""

@@ -45,8 +45,12 @@ _COLUMNS = (
      lambda c: _stat(c["mean_abs_e_x_mm"])),
     ("e_x stepping mm", "median (p95) mean abs e_x, stepping phase [mm]",
      lambda c: _stat(c["stepping_mean_abs_e_x_mm"])),
-    ("true e_x mm", "median mean abs e_x, true CP [mm]",
-     lambda c: _num(c["true_mean_abs_e_x_mm"]["median"])),
+    ("true e_x plan/stepping mm", "median mean abs e_x, true CP, plan window / stepping [mm]",
+     lambda c: f"{_num(c['true_mean_abs_e_x_mm']['median'])} / "
+               f"{_num(c['true_stepping_mean_abs_e_x_mm']['median'])}"),
+    ("p_d in SP", "median p_d in SP before projection",
+     lambda c: _num(c["zmp_desired_in_support_fraction"]["median"], ".3f")),
+    ("tilt deg", "median (p95) max sole tilt [deg]", lambda c: _stat(c["sole_tilt_max_deg"])),
     ("falls", "falls by cause", lambda c: _causes(c["falls_by_cause"])),
 )
 
@@ -119,8 +123,9 @@ def plot(path: str | Path, cells: Sequence[dict[str, Any]],
         cs = [c for c in cells if c["law"] == law]
         x = [xpos(c) for c in cs]
         y = np.array([100 * c["success_rate"] for c in cs])
-        lo = y - np.array([100 * c["ci95"][0] for c in cs])
-        hi = np.array([100 * c["ci95"][1] for c in cs]) - y
+        # the interval holds the rate; rounding can put a bound a hair inside it (k = n)
+        lo = np.maximum(y - np.array([100 * c["ci95"][0] for c in cs]), 0.0)
+        hi = np.maximum(np.array([100 * c["ci95"][1] for c in cs]) - y, 0.0)
         ax.errorbar(x, y, yerr=[lo, hi], fmt="o", capsize=3, color=colors.get(law), label=law)
     ax.set_ylabel("walked [%] (Wilson 95 %)")
     ax.set_ylim(-3, 103)

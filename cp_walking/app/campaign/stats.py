@@ -21,7 +21,9 @@ import numpy as np
 Z95 = 1.96
 
 #: the cells' statistics over the runs that walked: JSON key -> the run metric it summarises
-#: (CP errors [mm]; the soles' ground truth: largest tilt [deg], fraction of ticks on an edge)
+#: (CP errors [mm]; the desired ZMP p_d before the projection: fraction of ticks inside the
+#: support polygon, fraction projected; the soles' ground truth: largest tilt [deg], fraction
+#: of ticks on an edge)
 CELL_STATS = (
     ("mean_abs_e_x_mm", "cp_error_mean_abs_x_mm"),
     ("mean_abs_e_y_mm", "cp_error_mean_abs_y_mm"),
@@ -29,6 +31,8 @@ CELL_STATS = (
     ("stepping_mean_abs_e_y_mm", "cp_error_stepping_mean_abs_y_mm"),
     ("true_mean_abs_e_x_mm", "cp_error_mean_abs_x_mm_true"),
     ("true_stepping_mean_abs_e_x_mm", "cp_error_stepping_mean_abs_x_mm_true"),
+    ("zmp_desired_in_support_fraction", "zmp_desired_in_support_fraction"),
+    ("zmp_projected_fraction", "zmp_projected_fraction"),
     ("sole_tilt_max_deg", "sole_tilt_max_deg"),
     ("sole_edge_fraction", "sole_edge_fraction"),
 )
