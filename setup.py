@@ -50,7 +50,7 @@ setup(
         "example-robot-data>=5,<7",
     ],
     extras_require={"dev": ["pytest>=8", "ruff>=0.6", "websockets>=12", "import-linter>=2.1",
-                            "mypy>=1.10", "ray>=2.40,<3",
+                            "mypy>=1.10,<2.6", "ray>=2.40,<3",
                             "types-PyYAML", "colcon-core", "colcon-ros",
                             "colcon-python-setup-py", "colcon-package-information",
                             "colcon-bash"],

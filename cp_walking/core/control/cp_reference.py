@@ -139,6 +139,14 @@ def _backward(xi_end: NDArray[np.float64], q: NDArray[np.float64], q_next: NDArr
     return q + (xi - q) * math.exp(-omega * t_const)
 
 
+def _unit(sg: CpSegment) -> _Unit:
+    """The float copy of a segment that :meth:`CpReference.xi_d` walks at 1 kHz."""
+    (xi_x, xi_y), (p_x, p_y), (n_x, n_y) = (sg.xi_ini.tolist(), sg.zmp.tolist(),
+                                            sg.zmp_next.tolist())
+    return (float(xi_x), float(xi_y), float(p_x), float(p_y), float(n_x), float(n_y),
+            float(sg.t_transfer), float(sg.duration - sg.t_transfer), float(sg.omega))
+
+
 class CpReference:
     """Precomputed piecewise CP reference; query with :meth:`xi_d`, :meth:`xi_target`.
 
@@ -153,9 +161,7 @@ class CpReference:
         self.end_time = segments[-1].t_end
         self.rest_point = segments[-1].xi_eos
         # float copies of each segment for the 1 kHz path of xi_d (_forward_xy argument order)
-        self._units: list[_Unit] = [(*sg.xi_ini.tolist(), *sg.zmp.tolist(), *sg.zmp_next.tolist(),
-                        sg.t_transfer, sg.duration - sg.t_transfer, sg.omega)
-                       for sg in segments]
+        self._units: list[_Unit] = [_unit(sg) for sg in segments]
         self._rest = tuple(self.rest_point.tolist())
 
     def segment_index(self, t: float) -> int:
