@@ -17,7 +17,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 import rclpy
@@ -43,6 +43,8 @@ from cp_walking.core.params import ParamSpec, check_bounds
 from cp_walking.core.sensors import NS_PER_S, TICK_NS
 from cp_walking.ros.cdr import LabelledArrayEncoder, decode_f64_array
 from cp_walking.ros.errors import CdrError, LabelError, MessageError
+from cp_walking.ros.origin import RESOLVE_PERIOD_NS, Origin, OriginGuard, OriginPolicy
+from cp_walking.ros.rcl_take import raw_taker
 
 # --------------------------------------------------------------------------------------------
 # QoS. Everything in the loop is RELIABLE: a reliable publisher also matches best-effort
@@ -169,6 +171,23 @@ class LoopNode(Node):
         super().__init__(node_name, **kwargs)
         self._stop = threading.Event()
         self.stop_guard = self.create_guard_condition(lambda: None)
+        #: the origin check of each guarded subscription (:meth:`guarded_subscription`);
+        #: LeanLoop takes their messages with the publisher GID
+        self.origin_guards: dict[Any, OriginGuard] = {}
+
+    def guarded_subscription(self, msg_type: Any, topic: str,
+                             callback: Callable[[bytes, Origin], None], qos: QoSProfile,
+                             allowed: Sequence[str], what: str) -> Any:
+        """A serialized subscription whose messages reach ``callback(raw, origin)`` only from
+        the nodes ``allowed`` (names relative to this node's namespace, absolute ones, or
+        ``fnmatch`` patterns; :mod:`cp_walking.ros.origin`): the others are dropped unparsed,
+        counted and logged once per publisher. Served by :class:`LeanLoop` only."""
+        # rclpy would pass a message info as the second argument; LeanLoop passes the origin
+        sub = self.create_subscription(msg_type, topic, cast(Any, callback), qos, raw=True)
+        self.origin_guards[sub] = OriginGuard(
+            sub.topic_name, OriginPolicy.of(self.get_namespace(), allowed),
+            self.get_publishers_info_by_topic, self.get_logger().error, what)
+        return sub
 
     @property
     def stop_requested(self) -> bool:
@@ -317,11 +336,15 @@ class LeanLoop:
         # per subscription: NEWEST (conflate), ALL (a node that must see every message:
         # every queued one is dispatched, in order) or ONE (a plain loop: one per wake-up)
         # (a node's ``every_message`` subscriptions are never conflated: the plan revisions)
+        # a guarded subscription (an origin check) is taken with the publisher GID
         self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
                        (_NEWEST if getattr(n, "conflatable", True)
                         and s not in getattr(n, "every_message", ()) else _ALL)
-                       if self.conflate else _ONE)
+                       if self.conflate else _ONE, getattr(n, "origin_guards", {}).get(s))
                       for n in self.nodes for s in n.subscriptions]
+        self._guards = [g for *_, g in self._subs if g is not None]
+        if self._guards:
+            self._take_gid = raw_taker().take
         self._srvs = [s for n in self.nodes for s in n.services]
         self._next_service_poll = 0
         self._gcs = [n.stop_guard.handle for n in self.nodes]
@@ -342,11 +365,20 @@ class LeanLoop:
             ws.add_subscription(handle)
         for gc in self._gcs:
             ws.add_guard_condition(gc)
-        ws.wait(self.timeout_ns if timeout_ns is None else timeout_ns)
+        timeout = self.timeout_ns if timeout_ns is None else timeout_ns
+        waiting = [g for g in self._guards if g.pending]
+        if waiting:  # messages wait for their publisher's name: look again soon
+            timeout = min(timeout, RESOLVE_PERIOD_NS)
+        ws.wait(timeout)
         ready = ws.get_ready_entities("subscription")
         n = 0
-        for handle, pointer, msg_type, raw, callback, mode in self._subs:
+        if waiting:
+            n += self._release(waiting)
+        for handle, pointer, msg_type, raw, callback, mode, guard in self._subs:
             if pointer in ready:
+                if guard is not None:
+                    n += self._take_guarded(pointer, callback, mode, guard)
+                    continue
                 info = handle.take_message(msg_type, raw)
                 if mode is _NEWEST:
                     while info is not None and (newer := handle.take_message(msg_type, raw)):
@@ -369,6 +401,43 @@ class LeanLoop:
             self._next_qos_check = now + QOS_CHECK_NS // max(len(self._qos), 1)
             self._qos[self._qos_turn % len(self._qos)].check()
             self._qos_turn += 1
+        return n
+
+    def _take_guarded(self, pointer: int, callback: Callable[[bytes, Origin], None],
+                      mode: str, guard: OriginGuard) -> int:
+        """Take a guarded subscription's messages with their publisher GID; dispatch those
+        of allowed publishers (``mode`` as for the others, conflating among the allowed
+        ones only); count and drop the others unparsed; keep those of unknown publishers."""
+        take, verdicts = self._take_gid, guard.verdicts
+        newest: tuple[bytes, Origin] | None = None
+        n = 0
+        while (got := take(pointer)) is not None:
+            data, gid = got
+            origin = verdicts.get(gid) or guard.judge(gid)
+            if origin is None:
+                guard.defer(gid, data)
+            elif not origin.allowed:
+                guard.refuse(origin)
+            elif mode is _NEWEST:
+                newest = (data, origin)
+            else:
+                callback(data, origin)
+                n += 1
+                if mode is _ONE:
+                    break
+        if newest is not None:
+            callback(*newest)
+            n += 1
+        return n
+
+    def _release(self, guards: list[OriginGuard]) -> int:
+        """Dispatch the waiting messages whose publisher became known (in order)."""
+        now, n = time.monotonic_ns(), 0
+        callbacks = {g: cb for *_, cb, _mode, g in self._subs if g is not None}
+        for guard in guards:
+            for data, origin in guard.release(now):
+                callbacks[guard](data, origin)
+                n += 1
         return n
 
     def wait(self, timeout_ns: int) -> int:
