@@ -53,6 +53,19 @@ SIM_BRIDGE_PARAMS = (
               "[''] = none ([Pushes](#pushes))", default=[""]),
     ParamSpec("push_duration", "float", "duration of a push from the sim/push topic whose "
               "frame_id gives none [s]", default=0.1, minimum=1e-3, maximum=60.0),
+    ParamSpec("max_push_force", "float", "a push (sim/push, or the pushes parameter) whose "
+              "force is larger is rejected [N, norm]", default=2000.0, minimum=0.0,
+              maximum=1e6),
+    ParamSpec("max_push_duration", "float", "a push (sim/push, or the pushes parameter) that "
+              "lasts longer is rejected [s]", default=5.0, minimum=1e-3, maximum=3600.0),
+    ParamSpec("accept_commands_from", "str_list", "nodes besides this namespace's "
+              "zmp_admittance_controller whose joint commands are taken (an external command "
+              "source: a teleop, a ros2_control client); names relative to the namespace or "
+              "absolute, fnmatch patterns allowed, '*' = anyone; [''] = none",
+              default=[""]),
+    ParamSpec("accept_pushes_from", "str_list", "nodes whose sim/push messages are taken "
+              "(cp-walking launch --accept-pushes-from; '_ros2cli_*' for ros2 topic pub); "
+              "names as accept_commands_from; [''] = none", default=[""]),
     CONTROL_RATE_PARAM,
     SENSOR_RATE_PARAM,
 ) + SENSOR_PARAMS + MODEL_ERROR_PARAMS

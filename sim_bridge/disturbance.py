@@ -211,6 +211,18 @@ def resolve_push(push: Push, dt: float, schedule: GaitSchedule | None = None,
     return TickPush(push.force, push.body, int(round(t / dt)), n)
 
 
+def push_limit_problem(push: TickPush, dt: float, max_force: float,
+                       max_duration: float) -> str | None:
+    """Why ``push`` is beyond the bounds (its force's norm above ``max_force`` [N], or its
+    duration, ``n_ticks * dt``, above ``max_duration`` [s]), or None."""
+    norm = math.sqrt(sum(f * f for f in push.force))
+    if norm > max_force:
+        return f"force {norm:.6g} N above max_push_force {max_force:g} N"
+    if push.n_ticks * dt > max_duration + 1e-12:
+        return f"duration {push.n_ticks * dt:.6g} s above max_push_duration {max_duration:g} s"
+    return None
+
+
 def resolve_pushes(pushes: Iterable[Push], dt: float, schedule: GaitSchedule | None = None,
                    walk_start: float = 0.0) -> list[TickPush]:
     """:func:`resolve_push` of each push."""

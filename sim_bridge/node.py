@@ -61,6 +61,7 @@ from cp_walking.ros.messages import (
 )
 from cp_walking.ros.node_params import check_graph
 from cp_walking.ros.nodes.graph_node import GraphNode
+from cp_walking.ros.origin import Origin
 from cp_walking.ros.ros_common import (
     COMMAND_QOS,
     GRAPH_QOS,
@@ -77,12 +78,15 @@ from sim_bridge.disturbance import (
     PushSchedule,
     TickPush,
     parse_push,
+    push_limit_problem,
     resolve_push,
 )
 from sim_bridge.physics import simulated_robot
 from sim_bridge.sensor_frame import read_sensor_frame
 from sim_bridge.sensor_model import SensorModel, SensorModelConfig
 
+#: the node whose joint commands the bridge takes (besides ``accept_commands_from``)
+COMMAND_SOURCE = "zmp_admittance_controller"
 MATCH_WAIT_S = 2.0  # [s] most the bridge waits for discovered subscribers to match
 SILENCE_TICKS = 50  # real time: ticks without a valid command before the bridge says so
 #: [ns] lockstep: a tick still unanswered after this long has its sensor messages published
@@ -114,7 +118,7 @@ class SimBridgeNode(GraphNode):
         self.answered = False
         self.fallen = False
         self.stats = {"mode": p["mode"], "ticks": 0, "timeouts": 0, "stale": 0, "rejected": 0,
-                      "overruns": 0, "extrapolated": 0, "resent": 0}
+                      "unlabelled": 0, "overruns": 0, "extrapolated": 0, "resent": 0}
         self._lat: list[int] = []
         self._last_cmd_tick = -1
         self._last_answer_k = -1  # tick at which the last valid command arrived
@@ -146,11 +150,16 @@ class SimBridgeNode(GraphNode):
         self.p_ft = {s: self.create_publisher(WrenchStamped, t, SENSOR_PUB_QOS)
                      for s, t in WRENCH.items()}
         self.p_gt = self.create_publisher(Float64MultiArray, GROUND_TRUTH, GRAPH_QOS)
-        self.sub_cmd = self.create_subscription(Float64MultiArray, JOINT_COMMANDS,
-                                                self._on_command, COMMAND_QOS, raw=True)
+        # control inputs: only from this graph's own publishers and the sources named
+        self.sub_cmd = self.guarded_subscription(
+            Float64MultiArray, JOINT_COMMANDS, self._on_command, COMMAND_QOS,
+            [COMMAND_SOURCE, *self.params["accept_commands_from"]], "joint command")
+        self.cmd_guard = self.origin_guards[self.sub_cmd]
         self.p_push = self.create_publisher(WrenchStamped, PUSH_APPLIED, GRAPH_QOS)
-        self.sub_push = self.create_subscription(WrenchStamped, PUSH, self._on_push,
-                                                 COMMAND_QOS)
+        self.sub_push = self.guarded_subscription(
+            WrenchStamped, PUSH, self._on_push_raw, COMMAND_QOS,
+            self.params["accept_pushes_from"], "push")
+        self.push_guard = self.origin_guards[self.sub_push]
 
     # --- pushes -----------------------------------------------------------------------------
     def _param_pushes(self) -> list[TickPush]:
@@ -168,17 +177,30 @@ class SimBridgeNode(GraphNode):
                                     "phase is resolved by cp-walking launch --push / --push-file)")
                 tp = resolve_push(push, dt)
                 self.sim.body_id(tp.body)
+                problem = push_limit_problem(tp, dt, self.params["max_push_force"],
+                                             self.params["max_push_duration"])
+                if problem is not None:
+                    raise PushError(f"push {spec!r}: {problem}")
             except (PushError, InputError) as exc:
                 raise ParameterError(f"node 'sim_bridge': parameter 'pushes': {exc}") from None
             out.append(tp)
         return out
 
-    def _on_push(self, msg: WrenchStamped) -> None:
+    def _on_push_raw(self, raw: bytes, origin: Origin) -> None:
+        """A live push from a node of ``accept_pushes_from`` (anyone else's is dropped unparsed
+        by the origin check): parsed, then :meth:`_on_push`."""
+        from rclpy.serialization import deserialize_message
+
+        self._on_push(deserialize_message(raw, WrenchStamped), origin)
+
+    def _on_push(self, msg: WrenchStamped, origin: Origin | None = None) -> None:
         """A live push: force [N, world] on the body of ``header.frame_id`` for its duration
         (or ``push_duration``), acting from the current tick's step on. It is checked as a
         push of the parameter or the CLI is (:class:`~sim_bridge.disturbance.Push`,
         :func:`~sim_bridge.disturbance.resolve_push`): a non-finite force, a torque, an unknown
-        body or a bad duration is rejected, logged by name and counted."""
+        body or a bad duration is rejected, logged by name and counted; one beyond
+        ``max_push_force`` or ``max_push_duration`` is rejected, counted and logged once per
+        publisher."""
         frame = msg.header.frame_id.strip()
         body, _, dur_s = frame.partition(":")
         f, tq = msg.wrench.force, msg.wrench.torque
@@ -195,7 +217,17 @@ class SimBridgeNode(GraphNode):
             PushSchedule([tp]).check_bodies(self.sim)
         except PushError as exc:
             self.stats["pushes_rejected"] = self.stats.get("pushes_rejected", 0) + 1
-            self.get_logger().error(f"push on {PUSH} rejected: frame_id {frame!r}: {exc}")
+            self.get_logger().error(f"push on {PUSH} rejected: frame_id {frame!r}: {exc}",
+                                    throttle_duration_sec=1.0)
+            return
+        problem = push_limit_problem(tp, self.sim.timestep, self.params["max_push_force"],
+                                     self.params["max_push_duration"])
+        if problem is not None:
+            self.stats["pushes_rejected"] = self.stats.get("pushes_rejected", 0) + 1
+            key = problem.split(" ", 1)[0]  # force / duration: logged once per publisher each
+            if origin is not None:
+                self.push_guard.refuse(origin, f"push beyond its bound ({key}); first: "
+                                       f"{problem}")
             return
         self.pushes.add(tp)
         self.stats["pushes_live"] = self.stats.get("pushes_live", 0) + 1
@@ -203,11 +235,14 @@ class SimBridgeNode(GraphNode):
                                f"{tp.end}) ({duration} s)")
 
     # --- commands -------------------------------------------------------------------------
-    def _on_command(self, raw: bytes) -> None:
-        """Take a command only once it is usable: a malformed, wrong-length, partly non-finite
-        or future command is rejected (counted, logged) and never stands in for the tick's
-        answer, so the real command arriving after it still counts; an all-NaN command means
-        "no command" (ros2_control) and answers nothing."""
+    def _on_command(self, raw: bytes, origin: Origin) -> None:
+        """Take a command only once it is usable. Only this namespace's
+        zmp_admittance_controller and the nodes of ``accept_commands_from`` get here (the
+        origin check drops anyone else's unparsed). A malformed, wrong-length, partly
+        non-finite or future command is rejected (counted, logged) and never stands in for the
+        tick's answer, so the real command arriving after it still counts; in lockstep an
+        unlabelled one (no ``tick=k``) answers no tick (counted, logged once per publisher);
+        an all-NaN command means "no command" (ros2_control) and answers nothing."""
         log = self.get_logger()
         try:
             labels, values = decode_f64_array(raw)
@@ -237,6 +272,11 @@ class SimBridgeNode(GraphNode):
                       "holding the last valid command", throttle_duration_sec=1.0)
             return
         lockstep = self.params["mode"] == LOCKSTEP
+        if tick is None and lockstep:
+            self.stats["unlabelled"] += 1
+            self.cmd_guard.refuse(origin, "an unlabelled command (no 'tick=k' label) answers "
+                                  "no lockstep tick")
+            return
         if tick is not None and (tick != self.k if lockstep else tick <= self._last_cmd_tick):
             self.stats["stale"] += 1
             return
@@ -306,6 +346,7 @@ class SimBridgeNode(GraphNode):
         pubs = (self.p_js, self.p_imu, *self.p_ft.values())
         return all(p.get_subscription_count() >= 1 for p in pubs) \
             and self.sub_cmd.get_publisher_count() >= 1 \
+            and bool(self.cmd_guard.allowed_publishers()) \
             and self._observers_present()
 
     def _observers_present(self) -> bool:
@@ -453,6 +494,9 @@ class SimBridgeNode(GraphNode):
         s["rate_hz"] = self.k / s["wall_s"] if wall_ns > 0 else 0.0
         s["real_time_factor"] = s["sim_time_s"] / s["wall_s"] if wall_ns > 0 else 0.0
         lat = np.array(self._lat[1:], dtype=float) * 1e-6  # ms; the first one includes startup
+        #: messages the origin checks and bounds dropped, per input and publisher
+        s["foreign"] = {g.topic: g.summary() for g in self.origin_guards.values()
+                        if g.summary()}
         s["latency_median_ms"] = float(np.median(lat)) if lat.size else None
         s["latency_p99_ms"] = float(np.percentile(lat, 99)) if lat.size else None
         starts = getattr(self, "_starts", None)

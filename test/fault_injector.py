@@ -15,6 +15,21 @@ default; a multiple of 10 is exact) it publishes, with that tick's stamp or labe
 * ``qos``: (once) a best-effort publisher on the command topic, which the bridge's reliable
   subscription cannot match (the bridge must log it by name).
 
+Forged input from this node (``fault_injector``, which is not one of the graph's publishers):
+
+* ``labelled``: the real joint command (the zmp_admittance_controller's) of every N-th tick
+  answered again with +0.05 rad, labelled with the same tick; ``unlabelled``: the same
+  without a label (as ``ros2 topic pub`` sends);
+* ``forged_plan``: (once, at tick 200) valid plans as revision 1, revision 4294967295 (walking
+  backwards) and revision 0 (a different plan); ``big_plan``: (once) ten 10,000-step plans;
+* ``push``: (every 500 ticks) a 1e7 N push and a 50 N one on sim/push.
+
+``--trusted NAME`` adds a second node of that name (for the launch's
+``accept_commands_from`` / ``accept_pushes_from``): the ``commands`` faults come from it (a
+source the bridge takes, so their contents are checked), with ``big_push`` it sends pushes
+beyond the bridge's bounds (1e7 N; 10 N for 10 s), and with ``trusted_unlabelled`` a finite,
+unlabelled command (all zeros), which in lockstep must answer no tick.
+
 Independently of the launcher it records the ground truth (/sim/ground_truth: the newest tick
 and whether the fallen flag was ever set) and the joint commands that are non-finite although
 they do not come from it. On SIGINT/SIGTERM it writes the report JSON and exits 0.
@@ -23,6 +38,7 @@ they do not come from it. On SIGINT/SIGTERM it writes the report JSON and exits 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import signal
@@ -30,6 +46,7 @@ import sys
 from pathlib import Path
 
 import rclpy
+from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 from geometry_msgs.msg import WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -41,9 +58,13 @@ from cp_walking.core.sensors import TICK_NS
 from cp_walking.core.state import GT
 from cp_walking.ros import messages as M
 from cp_walking.ros.cdr import decode_f64_array
-from cp_walking.ros.ros_common import GRAPH_QOS, LeanLoop, LoopNode, ns_to_time
+from cp_walking.ros.ros_common import GRAPH_QOS, REVISIONS_QOS, LeanLoop, LoopNode, ns_to_time
 
-FAULTS = ("commands", "wrench", "future", "joint_states", "qos")
+FAULTS = ("commands", "wrench", "future", "joint_states", "qos", "labelled", "unlabelled",
+          "forged_plan", "big_plan", "push", "big_push", "trusted_unlabelled")
+#: tick (seen on /clock) of the one-off forged plans
+PLAN_TICK = 200
+PUSH_EVERY = 500  # [ticks] between forged pushes
 AHEAD = 5  # [ticks] stamp of the sensor faults past the /clock tick they were triggered by
 VOLATILE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.RELIABLE,
@@ -54,12 +75,18 @@ BEST_EFFORT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 
 
 class Injector(LoopNode):
-    def __init__(self, faults: set[str], every: int) -> None:
+    def __init__(self, faults: set[str], every: int, trusted: LoopNode | None = None) -> None:
         super().__init__("fault_injector")
         self.faults, self.every = faults, every
         self.report = {"injected": dict.fromkeys(sorted(faults), 0), "gt_last_tick": -1,
                        "gt_fallen": False, "foreign_nonfinite_commands": 0}
-        self.cmd_pub = self.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, VOLATILE)
+        source = trusted or self  # where the malformed commands come from
+        self.cmd_pub = source.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, VOLATILE)
+        self.forge_pub = self.create_publisher(Float64MultiArray, M.JOINT_COMMANDS, GRAPH_QOS)
+        self.plan_pub = self.create_publisher(FootstepPlanMsg, M.FOOTSTEP_PLAN, REVISIONS_QOS)
+        self.push_pub = self.create_publisher(WrenchStamped, M.PUSH, VOLATILE)
+        self.trusted_push = None if trusted is None else trusted.create_publisher(
+            WrenchStamped, M.PUSH, VOLATILE)
         self.left = self.create_publisher(WrenchStamped, M.WRENCH["left"], VOLATILE)
         self.right = self.create_publisher(WrenchStamped, M.WRENCH["right"], VOLATILE)
         self.js_pub = self.create_publisher(JointState, M.JOINT_STATES, VOLATILE)
@@ -67,14 +94,15 @@ class Injector(LoopNode):
             self.be_pub = self.create_publisher(Float64MultiArray, M.JOINT_COMMANDS,
                                                 BEST_EFFORT)
             self.report["injected"]["qos"] = 1
-        self._mine: set[tuple[int, int]] = set()  # (tick, size) of our non-finite commands
         # serialized and on the lean loop: the injector must not starve the graph it probes
         self.create_subscription(Clock, M.CLOCK, self._on_clock, VOLATILE)
         self.create_subscription(Float64MultiArray, M.GROUND_TRUTH, self._on_gt, GRAPH_QOS,
                                  raw=True)
-        self.create_subscription(Float64MultiArray, M.JOINT_COMMANDS, self._on_cmd, VOLATILE,
-                                 raw=True)
+        # the controller's own commands only (the guard drops ours and any other)
+        self.guarded_subscription(Float64MultiArray, M.JOINT_COMMANDS, self._on_cmd, VOLATILE,
+                                  ["zmp_admittance_controller"], "joint command")
         self._last = -1
+        self._planned = False
 
     def _on_gt(self, raw: bytes) -> None:
         _, data = decode_f64_array(raw)
@@ -82,20 +110,57 @@ class Injector(LoopNode):
         self.report["gt_last_tick"] = max(self.report["gt_last_tick"], tick)
         self.report["gt_fallen"] = bool(self.report["gt_fallen"] or data[GT["fallen"]] > 0.5)
 
-    def _on_cmd(self, raw: bytes) -> None:
+    def _on_cmd(self, raw: bytes, _origin: object) -> None:
         labels, data = decode_f64_array(raw)
-        if all(math.isfinite(v) for v in data):
-            return
-        if (M.label_tick(labels), len(data)) not in self._mine:
+        if not all(math.isfinite(v) for v in data):
             self.report["foreign_nonfinite_commands"] += 1
+            return
+        tick = M.label_tick(labels)
+        if tick is None or tick % self.every:
+            return  # (every tick would starve this 2-core machine: the graph, not the checks)
+        forged = [float(v) + 0.05 for v in data]
+        inj = self.report["injected"]
+        if "labelled" in self.faults and tick is not None:
+            self.forge_pub.publish(M.command_msg(Float64MultiArray(), tick, forged))
+            inj["labelled"] += 1
+        if "unlabelled" in self.faults:
+            self.forge_pub.publish(Float64MultiArray(data=forged))
+            inj["unlabelled"] += 1
+
+    def _forge_plans(self) -> None:
+        """Plans from a node that is not the graph's planner or controller."""
+        from cp_walking.core.params import CONFIG_DIR
+        from cp_walking.core.plan.footsteps import load_plan
+
+        paper = load_plan(CONFIG_DIR / "paper_plan.yaml")
+        inj = self.report["injected"]
+        if "forged_plan" in self.faults:
+            back = dataclasses.replace(paper, steps=tuple(
+                dataclasses.replace(st, x=-st.x) for st in paper.steps))
+            for plan, revision in ((paper, 1), (back, 4294967295), (back, 0)):
+                self.plan_pub.publish(M.plan_to_msg(plan, 0, revision))
+                inj["forged_plan"] += 1
+        if "big_plan" in self.faults:
+            from cp_walking_msgs.msg import Footstep
+
+            for revision in range(10):
+                msg = M.plan_to_msg(paper, 0, revision)
+                msg.steps = [Footstep(side=k % 2, x=0.1 * k, y=0.1 if k % 2 == 0 else -0.1,
+                                      yaw=0.0, duration=0.8) for k in range(10_000)]
+                self.plan_pub.publish(msg)
+                inj["big_plan"] += 1
+
+    def _push(self, pub: object, fy: float, frame: str) -> None:
+        msg = WrenchStamped()
+        msg.header.frame_id = frame
+        msg.wrench.force.y = fy
+        pub.publish(msg)  # type: ignore[attr-defined]
 
     def _command(self, tick: int, values: list[float]) -> None:
         msg = Float64MultiArray()
         msg.layout.dim = [MultiArrayDimension(label=f"tick={tick}", size=len(values),
                                               stride=len(values))]
         msg.data = values
-        if not all(math.isfinite(v) for v in values):
-            self._mine.add((tick, len(values)))
         self.cmd_pub.publish(msg)
 
     def _wrench(self, pub: object, tick: int, fz: float) -> None:
@@ -110,10 +175,25 @@ class Injector(LoopNode):
             return
         self._last = tick
         inj = self.report["injected"]
+        if tick >= PLAN_TICK and not self._planned:
+            self._planned = True
+            self._forge_plans()
+        if tick % PUSH_EVERY == 0 and tick > 0:
+            if "push" in self.faults:
+                self._push(self.push_pub, 1e7, "pelvis:0.1")
+                self._push(self.push_pub, 50.0, "pelvis:0.1")
+                inj["push"] += 2
+            if "big_push" in self.faults and self.trusted_push is not None:
+                self._push(self.trusted_push, 1e7, "pelvis:0.1")
+                self._push(self.trusted_push, 10.0, "pelvis:10.0")
+                inj["big_push"] += 2
         if "commands" in self.faults:
             self._command(tick, [0.1] * 5)
             self._command(tick, [0.0] * 11 + [math.nan])
             inj["commands"] += 2
+        if "trusted_unlabelled" in self.faults:
+            self.cmd_pub.publish(Float64MultiArray(data=[0.0] * len(JOINT_NAMES)))
+            inj["trusted_unlabelled"] += 1
         # sensor faults are stamped a few ticks ahead, so that they arrive before the real
         # message of their tick (a message of a completed tick is only late, not a fault)
         ahead = tick + AHEAD
@@ -140,6 +220,8 @@ def main() -> int:
     ap.add_argument("--faults", default=",".join(FAULTS))
     ap.add_argument("--every", type=int, default=20, help="inject on every N-th tick")
     ap.add_argument("--report", required=True)
+    ap.add_argument("--trusted", default="", help="name of a second node (a source the "
+                    "launch accepts commands and pushes from)")
     args = ap.parse_args()
     faults = set(args.faults.split(",")) if args.faults else set()
     unknown = faults - set(FAULTS)
@@ -150,14 +232,17 @@ def main() -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(1))
     rclpy.init(domain_id=args.domain)
-    node = Injector(faults, args.every)
-    loop = LeanLoop(node, timeout_sec=0.05)
+    trusted = LoopNode(args.trusted) if args.trusted else None
+    node = Injector(faults, args.every, trusted)
+    loop = LeanLoop([node, *([trusted] if trusted else [])], timeout_sec=0.05)
     try:
         while not stop and rclpy.ok():
             loop.spin_once()
     finally:
         Path(args.report).write_text(json.dumps(node.report, indent=1) + "\n")
         node.destroy_node()
+        if trusted is not None:
+            trusted.destroy_node()
         rclpy.try_shutdown()
     return 0
 

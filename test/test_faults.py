@@ -52,11 +52,34 @@ def _wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 90
         time.sleep(0.05)
 
 
+#: the injector's second node, which the hostile runs name as a command and push source
+TRUSTED = "trusted_client"
+#: what the injector forges from its foreign node (not the graph's, not named anywhere)
+FORGED = "labelled,unlabelled,forged_plan,big_plan,push"
+
+
+def _trusting_params(tmp: Path) -> Path:
+    """The package's params with the bridge taking commands and pushes from :data:`TRUSTED`
+    too (so that its malformed and out-of-bounds input reaches the content checks)."""
+    import yaml
+
+    params = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text())
+    params["/**/sim_bridge"]["ros__parameters"].update(
+        accept_commands_from=[TRUSTED], accept_pushes_from=[TRUSTED])
+    out = tmp / "trusting.yaml"
+    out.write_text(yaml.safe_dump(params))
+    return out
+
+
 def _launch(tmp: Path, plan, mode: str = "lockstep", faults: str = "",  # noqa: ANN001
-            extra: tuple[str, ...] = ()) -> tuple[int, dict, dict, str, int]:
+            extra: tuple[str, ...] = (), trusted: bool = False
+            ) -> tuple[int, dict, dict, str, int]:
     """One `cp-walking launch` (composed) in a free domain given as the caller's, with the
-    injector (``faults``) joining once the processes started. Returns the exit code, the
-    metrics, the injector's report, the launch's log and the domain."""
+    injector (``faults``) joining once the processes started (with its :data:`TRUSTED` node
+    and a params file naming it, ``trusted``). Returns the exit code, the metrics, the
+    injector's report, the launch's log and the domain."""
+    if trusted:
+        extra = (*extra, "--params", str(_trusting_params(tmp)))
     plan_file = tmp / "plan.yaml"
     save_plan(plan, plan_file)
     domain = free_domain()
@@ -70,7 +93,8 @@ def _launch(tmp: Path, plan, mode: str = "lockstep", faults: str = "",  # noqa: 
     try:
         _wait_for(log, "started container", proc)
         inj = subprocess.Popen([sys.executable, str(INJECTOR), "--domain", str(domain),
-                                "--faults", faults, "--report", str(report)], env=env,
+                                "--faults", faults, "--report", str(report),
+                                *(["--trusted", TRUSTED] if trusted else [])], env=env,
                                stderr=subprocess.DEVNULL)
         rc = proc.wait(240)
     finally:
@@ -89,13 +113,40 @@ def clean_short() -> dict:
     return run_walk(SHORT, "extended").metrics
 
 
+#: the metrics a hostile lockstep run must share with the clean in-process walk, to the bit
+EXACT = ("cp_error_mean_abs_x_mm", "cp_error_mean_abs_y_mm", "cp_error_max_abs_x_mm",
+         "cp_error_max_abs_y_mm", "zmp_in_support_fraction", "steps_completed", "fell")
+
+
+def _assert_foreign_named(log: str, bridge: dict) -> None:
+    """The forged input of /fault_injector was dropped by origin at every reader, each named
+    once with its node and GID, and counted per publisher by the bridge."""
+    for topic in ("/joint_position_controller/commands", "/cp_walking/footstep_plan",
+                  "/sim/push"):
+        assert f"foreign publisher on {topic}: node '/fault_injector' (gid " in log, topic
+    # once per reader of the plan (estimator, CP controller, whole-body, bridge), not per message
+    assert log.count("foreign publisher on /cp_walking/footstep_plan: node '/fault_injector'") \
+        == 4, log.count("foreign publisher on /cp_walking/footstep_plan")
+    dropped = bridge["foreign"]
+    cmds = dropped["/joint_position_controller/commands"]
+    assert any(k.startswith("/fault_injector (") and n > 100 for k, n in cmds.items()), cmds
+    assert any(k.startswith("/fault_injector (") for k in dropped["/sim/push"]), dropped
+
+
 def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
                                                                 clean_short: dict) -> None:
-    """Wrong-length and NaN commands from a volatile publisher, a best-effort publisher, NaN
-    and future-stamped wrenches, a short JointState, every 20th tick: each is dropped and
-    named; the walk is the in-process walk to the bit, no tick is lost or waited for."""
-    rc, m, rep, log, domain = _launch(tmp_path, SHORT, "lockstep",
-                                      "commands,wrench,future,joint_states,qos")
+    """Every 20th tick, wrong-length and NaN commands from a volatile publisher the bridge
+    takes commands from (a named source), a best-effort publisher, NaN and future-stamped
+    wrenches, a short JointState, and a finite unlabelled command from the named source:
+    each is dropped and named. From a foreign node: every real command answered again +0.05
+    rad, labelled and unlabelled; forged plan revisions (1, 4294967295, 0) and ten 10,000-step
+    plans; 1e7 N and 50 N pushes; from the named source, pushes beyond the bounds. The walk
+    is the in-process walk to the bit, no tick is lost or waited for, the foreign node is
+    named."""
+    rc, m, rep, log, domain = _launch(
+        tmp_path, SHORT, "lockstep",
+        f"commands,wrench,future,joint_states,qos,trusted_unlabelled,big_push,{FORGED}",
+        trusted=True)
     assert rc == 0, log[-3000:]
     assert m["ros_domain_id"] == domain  # the caller's domain
     assert m["fell"] is False and rep["gt_fallen"] is False
@@ -104,19 +155,32 @@ def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
     assert m["missing_ticks"] == {"state": 0, "cp": 0, "com": 0, "gt": 0}
     bridge = m["sim_bridge"]
     assert bridge["timeouts"] == 0 and bridge["rejected"] > 0, bridge
-    for key in ("cp_error_mean_abs_x_mm", "cp_error_max_abs_y_mm", "zmp_in_support_fraction"):
+    # (the injector goes on after the bridge's statistics are written: at most its counts)
+    assert 0 < bridge["unlabelled"] <= rep["injected"]["trusted_unlabelled"], bridge
+    assert 2 <= bridge.get("pushes_rejected", 0) <= rep["injected"]["big_push"], bridge
+    assert "pushes_live" not in bridge, bridge
+    for key in EXACT:
         assert m[key] == clean_short[key], key
     assert rep["foreign_nonfinite_commands"] == 0  # the controllers never sent one
     assert "/left_foot_ft/wrench: left: non-finite value(s)" in log
     assert "message from the future dropped" in log  # the 100000-tick one
     assert "/joint_states: joint_states: " in log  # dropped, named
     assert "QoS incompatible on /joint_position_controller/commands" in log
-    assert "/fault_injector" in log
+    _assert_foreign_named(log, bridge)
+    # logged once per publisher (the run statistics line counts them: "): <reason>")
+    assert log.count("rejected: an unlabelled command (no 'tick=k' label) answers no "
+                     "lockstep tick") == 1
+    assert log.count("rejected: push beyond its bound (force)") == 1
+    assert log.count("rejected: push beyond its bound (duration)") == 1
 
 
 def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
+    """The hostile messages and the forged input of the lockstep test (without the best-effort
+    publisher and the unlabelled command of the named source, which real time applies as it
+    comes): the reports are the truth, and the forged input is dropped and named."""
     rc, m, rep, log, _ = _launch(tmp_path, SHORT, "realtime",
-                                 "commands,wrench,future,joint_states")
+                                 f"commands,wrench,future,joint_states,big_push,{FORGED}",
+                                 trusted=True)
     # a fall is the ground truth's or the controller's (the run then ends before the truth's)
     assert m["fell"] == (rep["gt_fallen"] or m["fall_detection"] is not None), log[-3000:]
     assert rc == (1 if m["fell"] else 0), log[-3000:]
@@ -124,6 +188,8 @@ def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
         assert m["steps_completed"] == 2
     assert m["sim_bridge"]["rejected"] > 0
     assert set(m["missing_ticks"]) == {"state", "cp", "com", "gt"}  # counted, not an abort
+    _assert_foreign_named(log, m["sim_bridge"])
+    assert "pushes_live" not in m["sim_bridge"]
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

@@ -288,11 +288,19 @@ def test_node_skips_bad_input_and_stops() -> None:
         node._states.append(bytes(bad))
         node.frame()
         assert len(sent["ch_polygon"].logged) == 1
+        from rclpy.serialization import serialize_message
+
+        from cp_walking.ros.origin import Origin
+
+        planner = Origin("/footstep_planner", bytes(16), True)
         bad_plan = M.plan_to_msg(load_plan(PAPER))
         bad_plan.t_final = float("nan")
-        node._on_plan(bad_plan)  # a malformed plan: logged, ignored
+        node.plan_input._on_raw(serialize_message(bad_plan), planner)  # logged, ignored
         assert node.plan is None
-        node._on_plan(M.plan_to_msg(load_plan(PAPER)))
+        good = serialize_message(M.plan_to_msg(load_plan(PAPER)))
+        node.plan_input._on_raw(good, Origin("/cp_controller", bytes(16), True))
+        assert node.plan is None  # revision 0 is the planner's only
+        node.plan_input._on_raw(good, planner)
         assert node.plan is not None and len(node.plan.steps) == 4
         node._footsteps(7)
         th = threading.Thread(target=node.run)

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -97,6 +98,18 @@ class _Probe:
 
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
+        self._named: dict[str, Any] = {}
+
+    def named(self, name: str) -> Any:
+        """A second node of this probe named as one of the graph's (``footstep_planner``,
+        ``zmp_admittance_controller``): the nodes take their control inputs only from those
+        (origin checks, :mod:`cp_walking.ros.origin`)."""
+        if name not in self._named:
+            from rclpy.node import Node
+
+            self._named[name] = Node(name, context=self.ctx)
+            self.ex.add_node(self._named[name])
+        return self._named[name]
 
     def spin_until(self, cond, timeout: float) -> bool:  # noqa: ANN001
         end = time.monotonic() + timeout
@@ -108,7 +121,8 @@ class _Probe:
 
     def close(self) -> None:
         self.ex.shutdown()
-        self.node.destroy_node()
+        for node in (self.node, *self._named.values()):
+            node.destroy_node()
         self.rclpy.try_shutdown(context=self.ctx)
 
 
@@ -130,8 +144,9 @@ def _controller_side(probe: _Probe) -> tuple[list, list, object]:
     for t in M.WRENCH.values():
         n.create_subscription(WrenchStamped, t, lambda m: None, SENSOR_QOS)
     n.create_subscription(Float64MultiArray, M.GROUND_TRUTH, truth.append, GRAPH_QOS)
-    return joint_states, truth, n.create_publisher(Float64MultiArray, M.JOINT_COMMANDS,
-                                                   GRAPH_QOS)
+    controller = probe.named("zmp_admittance_controller")  # the bridge's command source
+    return joint_states, truth, controller.create_publisher(Float64MultiArray,
+                                                            M.JOINT_COMMANDS, GRAPH_QOS)
 
 
 def _plan_pub(probe: _Probe):  # noqa: ANN202
@@ -140,7 +155,8 @@ def _plan_pub(probe: _Probe):  # noqa: ANN202
     from cp_walking.ros.messages import FOOTSTEP_PLAN
     from cp_walking.ros.ros_common import LATCHED_QOS
 
-    return probe.node.create_publisher(FootstepPlan, FOOTSTEP_PLAN, LATCHED_QOS)
+    return probe.named("footstep_planner").create_publisher(FootstepPlan, FOOTSTEP_PLAN,
+                                                            LATCHED_QOS)
 
 
 def test_estimator_and_admittance_reject_bad_input_and_keep_running(tmp_path: Path) -> None:

@@ -88,6 +88,22 @@ def test_messages_of_an_unknown_publisher_wait_in_order_until_it_is_known() -> N
     assert len(logs) == 1
 
 
+def test_a_known_publisher_s_new_message_waits_behind_its_older_ones() -> None:
+    """Its node became known after a message of it was kept: the next one must not pass it
+    (a plan revision before the one it follows)."""
+    infos: list[_Info] = [_Info(o.UNKNOWN_NODE, "/", list(_gid(1)))]
+    guard, _ = _guard(infos)
+    assert guard.judge(_gid(1)) is None
+    guard.defer(_gid(1), b"a", 0)
+    infos[0] = _Info("ctrl", "/r1", list(_gid(1)))
+    guard._refresh()  # another message's judge learnt it
+    assert guard.verdicts[_gid(1)].allowed
+    assert guard.judge(_gid(1)) is None  # behind "a"
+    guard.defer(_gid(1), b"b", 0)
+    assert [raw for raw, _ in guard.release(o.RESOLVE_PERIOD_NS)] == [b"a", b"b"]
+    assert guard.judge(_gid(1)) is not None  # nothing waits: dispatched at once
+
+
 def test_the_message_info_layout_is_the_installed_rmw_headers() -> None:
     include = Path(sys.prefix) / "include"
     if not (include / "rmw" / "rmw" / "types.h").is_file():

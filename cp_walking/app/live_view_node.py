@@ -29,7 +29,6 @@ from typing import Any
 import foxglove
 import numpy as np
 from cp_walking_msgs.msg import CpCommand, CpState
-from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from foxglove.websocket import Capability, WebSocketServer
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -51,7 +50,7 @@ from cp_walking.app.live_view import (
     support_polygon_entity,
     support_polygon_points,
 )
-from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError
+from cp_walking.core.errors import CpWalkingError, ParameterError
 from cp_walking.core.params import ParamSpec
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.sensors import TICK_NS
@@ -62,16 +61,16 @@ from cp_walking.ros.messages import (
     CP_COMMAND,
     CP_COMMAND_CODEC,
     FALL,
-    FOOTSTEP_PLAN,
     GROUND_TRUTH,
     GROUND_TRUTH_LAYOUT,
     JOINT_STATES,
     STATE,
     STATE_CODEC,
-    plan_from_msg,
     tick_of_seconds,
 )
-from cp_walking.ros.node_params import ROBOT_PARAM, node_robot
+from cp_walking.ros.node_params import PLAN_LIMIT_PARAMS, ROBOT_PARAM, node_robot
+from cp_walking.ros.plan_input import CONTROLLER as CP_CONTROLLER
+from cp_walking.ros.plan_input import PlanInput
 from cp_walking.ros.ros_common import (
     LATCHED_QOS,
     REVISIONS_QOS,
@@ -134,7 +133,8 @@ class LiveViewNode(LoopNode):
     def __init__(self, **kwargs: Any) -> None:
         """``kwargs`` go to rclpy's Node (a context, parameter overrides: tests)."""
         super().__init__(NODE_NAME, **kwargs)
-        self.params: dict[str, Any] = declare_parameters(self, (*LIVE_VIEW_PARAMS, ROBOT_PARAM))
+        self.params: dict[str, Any] = declare_parameters(
+            self, (*LIVE_VIEW_PARAMS, ROBOT_PARAM, *PLAN_LIMIT_PARAMS))
         self.robot = node_robot(NODE_NAME, self.params)
         self.rate = float(self.params["rate"])
         self.poser = RobotPoser(load_model(self.robot.model_path))
@@ -176,8 +176,9 @@ class LiveViewNode(LoopNode):
             "cp": (CpCommand, CP_COMMAND, VIEW_QOS, self._keep("cp")),
             "state": (CpState, STATE, STATE_VIEW_QOS, self._states.append)}
         self._subs: dict[str, Subscription] = {}
-        self.create_subscription(FootstepPlanMsg, FOOTSTEP_PLAN, self._on_plan, REVISIONS_QOS)
-        self.create_subscription(String, FALL, self._on_fall, LATCHED_QOS)
+        self.plan_input = PlanInput(self, REVISIONS_QOS, self.params, self._on_plan)
+        self.guarded_subscription(String, FALL, self._on_fall, LATCHED_QOS, [CP_CONTROLLER],
+                                  "fall report")
         self.lean = LeanLoop(self, timeout_sec=0.1)
         self.lean.rebuild()
         self.get_logger().info(
@@ -191,19 +192,16 @@ class LiveViewNode(LoopNode):
             self._raw[key] = raw
         return cb
 
-    def _on_plan(self, msg: FootstepPlanMsg) -> None:
-        try:
-            plan = plan_from_msg(msg)
-        except PlanError as exc:
-            self._drop(FOOTSTEP_PLAN, f"malformed footstep plan ignored: {exc}")
-            return
+    def _on_plan(self, revision: int, plan: FootstepPlan) -> None:
         # the newest revision is shown (the planner re-publishes revision 0 every second)
-        if msg.revision >= self.plan_revision and plan != self.plan:
-            self.plan, self.plan_revision = plan, int(msg.revision)
+        if revision >= self.plan_revision and plan != self.plan:
+            self.plan, self.plan_revision = plan, revision
             self._footsteps_due = 0.0
 
-    def _on_fall(self, msg: String) -> None:
-        self.fall = f"fallen ({msg.data[:80]})"
+    def _on_fall(self, raw: bytes, _origin: object) -> None:
+        from rclpy.serialization import deserialize_message
+
+        self.fall = f"fallen ({deserialize_message(raw, String).data[:80]})"
 
     def _drop(self, topic: str, text: str) -> None:
         """Log a skipped input, throttled per topic and kind of fault (digits removed)."""

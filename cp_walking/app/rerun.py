@@ -35,6 +35,7 @@ from cp_walking.ros.bags.reader import (
 )
 from cp_walking.ros.bags.topics import msg_class
 from cp_walking.ros.errors import MessageError
+from cp_walking.ros.names import PLAN_REVISION_PUBLISHER, PUBLISHER
 
 #: rerunnable nodes: (inputs, outputs); the plan is an input of all of them
 NODE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -188,8 +189,16 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
     sensors = {m.resolve(t, ns) for t in NODE_IO["state_estimator"][0]}
     qos_in = {t: SENSOR_QOS if t in sensors else GRAPH_QOS for t in inputs}
     pubs = {t: node.create_publisher(msg_class(info.topics[t]), t, qos_in[t]) for t in inputs}
-    plan_pub = node.create_publisher(msg_class(info.topics[plan_topic]), plan_topic,
-                                     REVISIONS_QOS)
+    # the plan from nodes named as the graph's publishers of it: the rerun nodes' origin
+    # checks take revision 0 only from the footstep planner, revisions > 0 only from the CP
+    # controller (rerun here when it is not one of the rerun nodes)
+    planner = LoopNode(PUBLISHER[m.FOOTSTEP_PLAN], context=ctx, namespace=ns)
+    adjuster = LoopNode(PLAN_REVISION_PUBLISHER, context=ctx, namespace=ns) \
+        if "cp_controller" not in nodes else None
+    plan_type = msg_class(info.topics[plan_topic])
+    plan_pub = planner.create_publisher(plan_type, plan_topic, REVISIONS_QOS)
+    revision_pub = adjuster.create_publisher(plan_type, plan_topic, REVISIONS_QOS) \
+        if adjuster is not None else None
     got: dict[str, dict[int, np.ndarray]] = {t: {} for t in outputs}
     sub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE,
@@ -223,14 +232,17 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
                 for raw in feed[k]:
                     pubs[raw.topic].publish(raw.data)
                 for raw in revisions.get(k, ()):
-                    plan_pub.publish(raw.data)
+                    assert revision_pub is not None  # revisions are fed without cp_controller
+                    revision_pub.publish(raw.data)
                 deadline = time.monotonic() + tick_timeout
                 while not all(k in got[t] for t in outputs):
                     lean.spin_once()
                     _check(group, deadline, f"no output for tick {k} within {tick_timeout} s "
                            f"(have {[t for t in outputs if k in got[t]]})")
     finally:
-        node.destroy_node()
+        for n in (node, planner, adjuster):
+            if n is not None:
+                n.destroy_node()
         rclpy.try_shutdown(context=ctx)
     for t in outputs:
         dev = TopicDeviation(t)

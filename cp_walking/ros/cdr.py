@@ -73,6 +73,17 @@ def header_end(b: bytes) -> tuple[int, int]:
 
 # --- decoding -------------------------------------------------------------------------------
 
+def decode_plan_head(b: bytes) -> tuple[int, int]:
+    """(``revision``, number of ``steps``) of a serialized ``cp_walking_msgs/FootstepPlan``,
+    read without parsing the rest: header, ``uint32 revision``, two ``FootPose`` (3 float64
+    each), ``t_init``, ``t_final``, ``double_support`` (float64), then the steps' count."""
+    _, off = header_end(b)
+    off = _align(off, 4)
+    revision = _u32(b, off)
+    off = _align(off + 4, 8) + 9 * 8  # initial_left, initial_right, t_init, t_final, ds
+    return revision, _u32(b, _align(off, 4))
+
+
 def decode_wrench(b: bytes) -> tuple[int, NDArray[np.float64]]:
     """``WrenchStamped`` -> (stamp [ns], (6,) force [N] then torque [N m], read-only)."""
     ns, off = header_end(b)

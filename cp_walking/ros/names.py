@@ -32,6 +32,17 @@ PUSH_APPLIED = "sim/push_applied"
 #: the CP controller's fall detection (std_msgs/String "tick=<k>: <criterion>: ...", latched,
 #: once)
 FALL = "cp_walking/fall"
+#: the node of a graph that publishes each of its topics (the origin checks take a control
+#: input only from it); the plan's revision 0 is the footstep planner's, revisions > 0 the
+#: cp_controller's (:data:`PLAN_REVISION_PUBLISHER`); sim/push has none of its own
+PUBLISHER = {CLOCK: "sim_bridge", JOINT_STATES: "sim_bridge", IMU: "sim_bridge",
+             WRENCH["left"]: "sim_bridge", WRENCH["right"]: "sim_bridge",
+             GROUND_TRUTH: "sim_bridge", PUSH_APPLIED: "sim_bridge",
+             JOINT_COMMANDS: "zmp_admittance_controller",
+             COM_COMMAND: "zmp_admittance_controller", STATE: "state_estimator",
+             CP_COMMAND: "cp_controller", FALL: "cp_controller",
+             FOOTSTEP_PLAN: "footstep_planner"}
+PLAN_REVISION_PUBLISHER = "cp_controller"
 #: every topic of the graph, node-relative (CLOCK absolute)
 ALL_TOPICS = (CLOCK, JOINT_STATES, IMU, *WRENCH.values(), JOINT_COMMANDS, FOOTSTEP_PLAN, STATE,
               CP_COMMAND, COM_COMMAND, GROUND_TRUTH, FALL, PUSH, PUSH_APPLIED)

@@ -44,6 +44,17 @@ JOINTS_PARAM = ParamSpec("joints", "str_list", "joint order of the position comm
 ROBOT_PARAM = ParamSpec("robot", "str", "the robot: a name of the package's "
                         "cp_walking/description/robots/ or the path of a robot YAML",
                         default=DEFAULT_ROBOT)
+#: the bounds every plan reader (and the planner, at start-up) applies
+PLAN_LIMIT_PARAMS = (
+    ParamSpec("max_plan_steps", "int", "a footstep plan with more steps is rejected (a "
+              "received one counted and logged once per publisher; the planner's own plan "
+              "stops it at start-up)", minimum=1, maximum=1_000_000, default=1000),
+    ParamSpec("max_plan_bytes", "int", "a serialized footstep plan message larger than this "
+              "is rejected before it is parsed [bytes] (a step takes 40, a CoM height knot "
+              "16)", minimum=1024, maximum=1 << 30, default=262_144),
+)
+
+
 #: the nodes that have a ``robot`` parameter
 ROBOT_NODES = ("footstep_planner", "state_estimator", "cp_controller",
                "zmp_admittance_controller", "sim_bridge")
@@ -58,11 +69,13 @@ def node_params() -> dict[str, tuple[ParamSpec, ...]]:
     from cp_walking.core.estimation.state_estimation import STATE_ESTIMATOR_PARAMS
     from sim_bridge.config import SIM_BRIDGE_PARAMS
 
-    return {"footstep_planner": (*FOOTSTEP_PLANNER_PARAMS, ROBOT_PARAM),
-            "state_estimator": (*STATE_ESTIMATOR_PARAMS, ROBOT_PARAM),
-            "cp_controller": (*CP_CONTROLLER_PARAMS, ROBOT_PARAM),
-            "zmp_admittance_controller": (*WHOLE_BODY_PARAMS, JOINTS_PARAM, ROBOT_PARAM),
-            "sim_bridge": (*SIM_BRIDGE_PARAMS, ROBOT_PARAM)}
+    limits = PLAN_LIMIT_PARAMS
+    return {"footstep_planner": (*FOOTSTEP_PLANNER_PARAMS, ROBOT_PARAM, *limits),
+            "state_estimator": (*STATE_ESTIMATOR_PARAMS, ROBOT_PARAM, *limits),
+            "cp_controller": (*CP_CONTROLLER_PARAMS, ROBOT_PARAM, *limits),
+            "zmp_admittance_controller": (*WHOLE_BODY_PARAMS, JOINTS_PARAM, ROBOT_PARAM,
+                                          *limits),
+            "sim_bridge": (*SIM_BRIDGE_PARAMS, ROBOT_PARAM, *limits)}
 
 
 def node_robot(node: str, values: Mapping[str, Any]) -> RobotDescription:
@@ -109,10 +122,16 @@ def load_planner_plan(planner: Mapping[str, Any]) -> FootstepPlan:
         raise ParameterError(f"node 'footstep_planner': parameter 'robot' = {robot!r}: "
                              f"{exc}") from None
     try:
-        return load_plan(path, limits)
+        plan = load_plan(path, limits)
     except (PlanError, OSError) as exc:
         raise ParameterError(f"node 'footstep_planner': parameter 'plan_file' = '{path}': "
                              f"invalid plan: {exc}") from None
+    most = planner.get("max_plan_steps", PLAN_LIMIT_PARAMS[0].default)
+    if len(plan.steps) > most:
+        raise ParameterError(f"node 'footstep_planner': parameter 'plan_file' = '{path}': "
+                             f"{len(plan.steps)} steps, above parameter 'max_plan_steps' = "
+                             f"{most}")
+    return plan
 
 
 def check_joints(node: str, names: list[str], robot: RobotDescription | None = None) -> None:

@@ -96,7 +96,7 @@ class _Pending:
     raw: bytes
 
 
-@dataclass
+@dataclass(eq=False)  # one per subscription: hashed by identity
 class OriginGuard:
     """The origin check of one subscription (see the module doc).
 
@@ -124,11 +124,13 @@ class OriginGuard:
     def judge(self, gid: bytes) -> Origin | None:
         """The origin of ``gid`` (cached), or None while the graph does not know it (or older
         messages of it still wait)."""
+        if any(p.gid == gid for p in self._pending):
+            return None  # in order: behind the waiting ones
         origin = self.verdicts.get(gid)
-        if origin is not None or any(p.gid == gid for p in self._pending):
-            return origin
-        self._refresh()
-        return self.verdicts.get(gid)
+        if origin is None:
+            self._refresh()
+            origin = self.verdicts.get(gid)
+        return origin
 
     def _refresh(self) -> None:
         """Learn every publisher the graph knows on the topic."""

@@ -413,7 +413,8 @@ class LeanLoop:
         n = 0
         while (got := take(pointer)) is not None:
             data, gid = got
-            origin = verdicts.get(gid) or guard.judge(gid)
+            # (while messages wait, judge: a publisher's newer message must not pass them)
+            origin = guard.judge(gid) if guard.pending else verdicts.get(gid) or guard.judge(gid)
             if origin is None:
                 guard.defer(gid, data)
             elif not origin.allowed:

@@ -54,7 +54,13 @@ from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.names import normalize_namespace
-from sim_bridge.disturbance import Push, PushError, PushSchedule, resolve_pushes
+from sim_bridge.disturbance import (
+    Push,
+    PushError,
+    PushSchedule,
+    push_limit_problem,
+    resolve_pushes,
+)
 
 if TYPE_CHECKING:
     from rclpy.subscription import Subscription
@@ -85,6 +91,9 @@ VIEW_MODULE = "cp_walking.app.live_view_node"
 #: niceness of the live view's process (all its threads, DDS readers included): on a loaded
 #: machine it yields the CPU to the walk's nodes
 VIEW_NICE = 10
+#: the node whose rows the launcher takes on each observed topic (anyone else's are dropped)
+PRODUCERS = {"state": "state_estimator", "cp": "cp_controller",
+             "com": "zmp_admittance_controller", "gt": "sim_bridge"}
 #: the launcher's node: the sim bridge starts once it subscribes to the ground truth
 OBSERVER_NODE = "cp_walking_launcher"
 EXTRA_TIME = 0.5  # [s] after the plan's end, as run_walk
@@ -214,7 +223,7 @@ class _Observer:
 
         def sub(key: str, topic: str, layout: LabelledLayout | RecordCodec,
                 msg_type: type = Float64MultiArray) -> Subscription:
-            def cb(raw: bytes) -> None:  # serialized: keeps the observer off the hot path
+            def cb(raw: bytes, _origin: object) -> None:  # serialized: off the hot path
                 try:
                     a = layout.unpack_raw(raw, topic)
                 except MessageError as exc:
@@ -230,9 +239,14 @@ class _Observer:
                         if a[GT["fallen"]] > 0.5 and (self.fallen_at is None
                                                    or k < self.fallen_at):
                             self.fallen_at = k
-            return self.node.create_subscription(msg_type, topic, cb, GRAPH_QOS, raw=True)
+            # only this graph's producer of the topic: a foreign one's rows are not ours
+            return self.node.guarded_subscription(msg_type, topic, cb, GRAPH_QOS,
+                                                  [PRODUCERS[key]], f"'{key}' row")
 
-        def on_fall(msg: String) -> None:  # "tick=<k>: <criterion>: ..."
+        def on_fall(raw: bytes, _origin: object) -> None:  # "tick=<k>: <criterion>: ..."
+            from rclpy.serialization import deserialize_message
+
+            msg = deserialize_message(raw, String)
             head, _, text = msg.data.partition(":")
             tick = m.label_tick([head]) if text else None
             if self.controller_fall is None:
@@ -244,7 +258,8 @@ class _Observer:
         self._subs = [sub("state", STATE, STATE_CODEC, CpState),
                       sub("cp", CP_COMMAND, CP_COMMAND_CODEC, CpCommand),
                       sub("com", COM_COMMAND, COM_COMMAND_LAYOUT)] if metrics else []
-        self.node.create_subscription(String, FALL, on_fall, LATCHED_QOS)
+        self.node.guarded_subscription(String, FALL, on_fall, LATCHED_QOS, ["cp_controller"],
+                                       "fall report")
         # The bridge starts stepping once the ground truth has its observers, so subscribe to
         # it only after the other three topics are matched: no tick is published before the
         # launcher listens (transient-local history alone proved racy under load).
@@ -353,7 +368,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                namespace: str = "/", view: bool = False, view_port: int = 8765,
                view_rate: float | None = None,
                control_rate: float | None = None,
-               pushes: Sequence[Push] = (), robot: str | None = None) -> LaunchResult:
+               pushes: Sequence[Push] = (), robot: str | None = None,
+               push_sources: Sequence[str] = ()) -> LaunchResult:
     """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage
     (a bad parameter, plan or domain: before any process starts), 3 a node died / the graph
     stalled, 130 interrupted; the metrics of what ran are written in every case that started
@@ -366,7 +382,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     also starts the live view (:mod:`cp_walking.app.live_view_node`: a Foxglove WebSocket
     server on ``view_port``, sending ``view_rate`` frames/s, default its parameter's).
     ``robot`` (a name or robot YAML path) is every node's ``robot`` parameter (None: the
-    params file's, the biped)."""
+    params file's, the biped). ``push_sources``: the nodes whose live pushes on ``sim/push``
+    the bridge takes (its ``accept_pushes_from``; none by default)."""
     def say(msg: str) -> None:
         if progress:
             print(f"[launch] {msg}", file=sys.stderr, flush=True)
@@ -423,6 +440,13 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             from sim_bridge.physics import BipedSim
 
             PushSchedule(push_ticks).check_bodies(BipedSim(robot=robot))
+            bounds = params["sim_bridge"]
+            for tp in push_ticks:
+                limit = push_limit_problem(tp, TICK, bounds["max_push_force"],
+                                           bounds["max_push_duration"])
+                if limit is not None:
+                    raise PushError(f"push {tp.spec(TICK)!r}: {limit} (sim_bridge "
+                                    "parameters)")
     except (PushError, InputError) as exc:
         return LaunchResult(2, message=str(exc))
     zmp_model = params["zmp_admittance_controller"]["zmp_model"]
@@ -452,7 +476,9 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                        "stats_file": str(stats_file),
                        "observers": f"[{OBSERVER_NODE}]", "max_ticks": str(n),
                        **({"pushes": "[" + ",".join(f"'{p.spec(TICK)}'" for p in push_ticks)
-                           + "]"} if push_ticks else {})},
+                           + "]"} if push_ticks else {}),
+                       **({"accept_pushes_from": "[" + ",".join(f"'{n}'" for n in push_sources)
+                           + "]"} if push_sources else {})},
     }
     rec = None
     if record is not None:
@@ -689,7 +715,9 @@ def cmd_launch(args: argparse.Namespace) -> int:
                      isolated=args.isolated_domain,
                      namespace=args.namespace,
                      view=args.view, view_port=args.view_port, view_rate=args.view_rate,
-                     control_rate=args.control_rate, pushes=pushes, robot=args.robot)
+                     control_rate=args.control_rate, pushes=pushes, robot=args.robot,
+                     push_sources=[n for n in (args.accept_pushes_from or "").split(",")
+                                   if n.strip()])
     if res.code == 2:
         print(f"cp-walking launch: {res.message}", file=sys.stderr)
     return res.code
@@ -741,4 +769,7 @@ def add_parser(sub: argparse._SubParsersAction, default_plan: str,
     from cp_walking.app.push_args import add_push_arguments
 
     add_push_arguments(p)
+    p.add_argument("--accept-pushes-from", metavar="NODE[,NODE]", help="nodes whose live "
+                   "pushes on sim/push the bridge takes (names in the namespace, fnmatch "
+                   "patterns: '_ros2cli_*' for ros2 topic pub); default none")
     p.set_defaults(func=cmd_launch)

@@ -37,6 +37,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -153,9 +154,10 @@ class CpReference:
         self.end_time = segments[-1].t_end
         self.rest_point = segments[-1].xi_eos
         # float copies of each segment for the 1 kHz path of xi_d (_forward_xy argument order)
-        self._units: list[_Unit] = [(*sg.xi_ini.tolist(), *sg.zmp.tolist(), *sg.zmp_next.tolist(),
-                        sg.t_transfer, sg.duration - sg.t_transfer, sg.omega)
-                       for sg in segments]
+        self._units: list[_Unit] = [
+            cast(_Unit, (*sg.xi_ini.tolist(), *sg.zmp.tolist(), *sg.zmp_next.tolist(),
+                         sg.t_transfer, sg.duration - sg.t_transfer, sg.omega))
+            for sg in segments]
         self._rest = tuple(self.rest_point.tolist())
 
     def segment_index(self, t: float) -> int:

@@ -12,9 +12,11 @@ from __future__ import annotations
 
 from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 
+from cp_walking.core.errors import ParameterError
 from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_to_msg
 from cp_walking.ros.node_params import (
     FOOTSTEP_PLANNER_PARAMS,
+    PLAN_LIMIT_PARAMS,
     ROBOT_PARAM,
     load_planner_plan,
     plan_path,
@@ -25,14 +27,22 @@ __all__ = ["FOOTSTEP_PLANNER_PARAMS", "FootstepPlannerNode", "main"]
 
 
 class FootstepPlannerNode(LoopNode):
-    """Loads and validates the plan at startup (exit 2 if invalid), then publishes it."""
+    """Loads and validates the plan at startup (exit 2 if invalid or beyond
+    ``max_plan_steps`` / ``max_plan_bytes``: the receivers would reject it), then publishes it."""
 
     def __init__(self) -> None:
         super().__init__("footstep_planner")
-        p = declare_parameters(self, (*FOOTSTEP_PLANNER_PARAMS, ROBOT_PARAM))
+        p = declare_parameters(self, (*FOOTSTEP_PLANNER_PARAMS, ROBOT_PARAM, *PLAN_LIMIT_PARAMS))
         path = plan_path(p)
         plan = load_planner_plan(p)
         self.msg = plan_to_msg(plan, self.get_clock().now().nanoseconds)
+        from rclpy.serialization import serialize_message
+
+        size = len(serialize_message(self.msg))
+        if size > p["max_plan_bytes"]:
+            raise ParameterError(f"node 'footstep_planner': parameter 'plan_file' = '{path}': "
+                                 f"the plan message has {size} bytes, above parameter "
+                                 f"'max_plan_bytes' = {p['max_plan_bytes']}")
         self.pub = self.create_publisher(FootstepPlanMsg, FOOTSTEP_PLAN, LATCHED_PUB_QOS)
         self.pub.publish(self.msg)
         self.create_timer(p["publish_period"], lambda: self.pub.publish(self.msg))

@@ -2,9 +2,13 @@
 
 A node declares its spec table (the core tables are the single source of truth), waits for a
 valid plan on ``/cp_walking/footstep_plan``, then builds its stage and its hot-path entities
-(:meth:`GraphNode.on_plan`). A malformed plan is logged and ignored; the node keeps waiting.
-Later messages on the topic with ``revision`` > 0 are the cp_controller's step adjustments
-(:meth:`GraphNode.on_plan_revision`); the CP command names the revision each tick uses.
+(:meth:`GraphNode.on_plan`). The plan is taken through
+:class:`~cp_walking.ros.plan_input.PlanInput`: only from this namespace's footstep planner
+(revision 0) and CP controller (revisions > 0), within ``max_plan_steps`` and
+``max_plan_bytes``. A malformed plan is logged and ignored; the
+node keeps waiting. Later messages on the topic with ``revision`` > 0 are the cp_controller's
+step adjustments (:meth:`GraphNode.on_plan_revision`); the CP command names the revision each
+tick uses.
 """
 
 from __future__ import annotations
@@ -12,13 +16,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
-
-from cp_walking.core.errors import PlanError
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.plan.footsteps import FootstepPlan
-from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_from_msg
-from cp_walking.ros.node_params import ROBOT_PARAM, node_robot, robot_values
+from cp_walking.ros.node_params import PLAN_LIMIT_PARAMS, ROBOT_PARAM, node_robot, robot_values
+from cp_walking.ros.plan_input import PlanInput
 from cp_walking.ros.ros_common import REVISIONS_QOS, LeanLoop, LoopNode, declare_parameters
 
 
@@ -31,7 +32,7 @@ class GraphNode(LoopNode):
 
     def __init__(self, node_name: str, specs: Sequence[Any]) -> None:
         super().__init__(node_name)
-        table = (*specs, ROBOT_PARAM)
+        table = (*specs, ROBOT_PARAM, *PLAN_LIMIT_PARAMS)
         declared = declare_parameters(self, table)
         #: the robot (parameter ``robot``); its YAML's parameters for this node win over the
         #: params file's (a node cannot tell a file value from a ``-p`` one)
@@ -39,24 +40,16 @@ class GraphNode(LoopNode):
         self.params: dict[str, Any] = robot_values(node_name, table, declared, self.robot)
         self._robot_model: RobotModel | None = None
         self.plan: FootstepPlan | None = None
-        plan_sub = self.create_subscription(FootstepPlanMsg, FOOTSTEP_PLAN, self._on_plan_msg,
-                                            REVISIONS_QOS)
+        self.plan_input = PlanInput(self, REVISIONS_QOS, self.params, self._on_plan_msg)
         #: subscriptions whose every queued message is dispatched (LeanLoop): a CP command
         #: may name any plan revision, none may be skipped
-        self.every_message = (plan_sub,)
+        self.every_message = (self.plan_input.subscription,)
         self.lean = LeanLoop(self, timeout_sec=0.1, on_timeout=self.on_idle, conflate=True)
 
-    def _on_plan_msg(self, msg: FootstepPlanMsg) -> None:
-        try:
-            plan = plan_from_msg(msg)
-        except PlanError as exc:
-            topic = self.resolve_topic_name(FOOTSTEP_PLAN)
-            self.get_logger().error(f"malformed footstep plan (revision {msg.revision}) on "
-                                    f"{topic} ignored: {exc}")
-            return
-        if msg.revision > 0:
+    def _on_plan_msg(self, revision: int, plan: FootstepPlan) -> None:
+        if revision > 0:
             if self.plan is not None:
-                self.on_plan_revision(int(msg.revision), plan)
+                self.on_plan_revision(revision, plan)
             return
         if self.plan is not None:
             if plan != self.plan:
