@@ -22,7 +22,10 @@ Forged input from this node (``fault_injector``, which is not one of the graph's
   without a label (as ``ros2 topic pub`` sends);
 * ``forged_plan``: (once, at tick 200) valid plans as revision 1, revision 4294967295 (walking
   backwards) and revision 0 (a different plan); ``big_plan``: (once) ten 10,000-step plans;
-* ``push``: (every 500 ticks) a 1e7 N push and a 50 N one on sim/push.
+* ``push``: (every 500 ticks) a 1e7 N push and a 50 N one on sim/push;
+* ``params``: (once, at tick 200, from a node ``param_prober``) the SetParameters of
+  :data:`REFUSED_SETS`; ``live_param``: the live set :data:`LIVE_SET`. The results go to the
+  report's ``param_sets``.
 
 ``--trusted NAME`` adds a second node of that name (for the launch's
 ``accept_commands_from`` / ``accept_pushes_from``): the ``commands`` faults come from it (a
@@ -43,6 +46,7 @@ import json
 import math
 import signal
 import sys
+import threading
 from pathlib import Path
 
 import rclpy
@@ -61,7 +65,17 @@ from cp_walking.ros.cdr import decode_f64_array
 from cp_walking.ros.ros_common import GRAPH_QOS, REVISIONS_QOS, LeanLoop, LoopNode, ns_to_time
 
 FAULTS = ("commands", "wrench", "future", "joint_states", "qos", "labelled", "unlabelled",
-          "forged_plan", "big_plan", "push", "big_push", "trusted_unlabelled")
+          "forged_plan", "big_plan", "push", "big_push", "trusted_unlabelled", "params",
+          "live_param")
+#: (once, at PLAN_TICK) the parameter sets of ``params``: each must be refused (read-only,
+#: use_sim_time, live ones out of range)
+REFUSED_SETS = (("cp_controller", "use_sim_time", False), ("cp_controller", "t_ech", 5.0),
+                ("cp_controller", "fall_cp_distance", 5.0),
+                ("zmp_admittance_controller", "k_f", 20.0),
+                ("zmp_admittance_controller", "use_sim_time", False),
+                ("sim_bridge", "command_timeout", 60.0), ("state_estimator", "dt", 0.002))
+#: the set of ``live_param``: a live gain, taken at a tick boundary
+LIVE_SET = ("cp_controller", "t_ech", 0.12)
 #: tick (seen on /clock) of the one-off forged plans
 PLAN_TICK = 200
 PUSH_EVERY = 500  # [ticks] between forged pushes
@@ -103,6 +117,7 @@ class Injector(LoopNode):
                                   ["zmp_admittance_controller"], "joint command")
         self._last = -1
         self._planned = False
+        self._setter: threading.Thread | None = None
 
     def _on_gt(self, raw: bytes) -> None:
         _, data = decode_f64_array(raw)
@@ -126,6 +141,34 @@ class Injector(LoopNode):
         if "unlabelled" in self.faults:
             self.forge_pub.publish(Float64MultiArray(data=forged))
             inj["unlabelled"] += 1
+
+    def _set_parameters(self, sets: tuple[tuple[str, str, object], ...]) -> None:
+        """SetParameters on the graph's nodes, as ``ros2 param set`` does; each result
+        (node, name, value, successful, reason) goes to the report's ``param_sets``."""
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        node = Node("param_prober", context=self.context)
+        ex = SingleThreadedExecutor(context=self.context)
+        ex.add_node(node)
+        out = self.report.setdefault("param_sets", [])
+        try:
+            for target, name, value in sets:
+                client = AsyncParameterClient(node, target)
+                if not client.wait_for_services(timeout_sec=30.0):
+                    out.append([target, name, value, None, "no parameter service"])
+                    continue
+                future = client.set_parameters([Parameter(name, value=value)])
+                ex.spin_until_future_complete(future, timeout_sec=30.0)
+                res = future.result()
+                r = res.results[0] if res is not None else None
+                out.append([target, name, value, None if r is None else r.successful,
+                            "no answer" if r is None else r.reason])
+        finally:
+            ex.shutdown()
+            node.destroy_node()
 
     def _forge_plans(self) -> None:
         """Plans from a node that is not the graph's planner or controller."""
@@ -178,6 +221,15 @@ class Injector(LoopNode):
         if tick >= PLAN_TICK and not self._planned:
             self._planned = True
             self._forge_plans()
+            sets = (REFUSED_SETS if "params" in self.faults else ()) \
+                + ((LIVE_SET,) if "live_param" in self.faults else ())
+            for fault, n in (("params", len(REFUSED_SETS)), ("live_param", 1)):
+                if fault in self.faults:
+                    inj[fault] += n
+            if sets:  # a service client needs an executor: its own node and thread
+                self._setter = threading.Thread(target=self._set_parameters, args=(sets,),
+                                                daemon=True)
+                self._setter.start()
         if tick % PUSH_EVERY == 0 and tick > 0:
             if "push" in self.faults:
                 self._push(self.push_pub, 1e7, "pelvis:0.1")
@@ -239,6 +291,8 @@ def main() -> int:
         while not stop and rclpy.ok():
             loop.spin_once()
     finally:
+        if node._setter is not None:
+            node._setter.join(timeout=10.0)
         Path(args.report).write_text(json.dumps(node.report, indent=1) + "\n")
         node.destroy_node()
         if trusted is not None:

@@ -133,6 +133,19 @@ def _assert_foreign_named(log: str, bridge: dict) -> None:
     assert any(k.startswith("/fault_injector (") for k in dropped["/sim/push"]), dropped
 
 
+def _assert_sets_refused(rep: dict) -> None:
+    """Each parameter set of the injector's ``params`` was answered, refused with a reason."""
+    from fault_injector import REFUSED_SETS
+
+    sets = rep["param_sets"]
+    assert [tuple(r[:3]) for r in sets] == list(REFUSED_SETS), sets
+    for target, name, _value, ok, reason in sets:
+        assert ok is False and reason, (target, name, reason)
+        why = {"use_sim_time": "use_sim_time cannot change on a running node",
+               "t_ech": "out of range", "k_f": "out of range"}.get(name, "read-only")
+        assert why in reason, (target, name, reason)
+
+
 def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
                                                                 clean_short: dict) -> None:
     """Every 20th tick, wrong-length and NaN commands from a volatile publisher the bridge
@@ -145,7 +158,7 @@ def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
     named."""
     rc, m, rep, log, domain = _launch(
         tmp_path, SHORT, "lockstep",
-        f"commands,wrench,future,joint_states,qos,trusted_unlabelled,big_push,{FORGED}",
+        f"commands,wrench,future,joint_states,qos,trusted_unlabelled,big_push,params,{FORGED}",
         trusted=True)
     assert rc == 0, log[-3000:]
     assert m["ros_domain_id"] == domain  # the caller's domain
@@ -167,6 +180,7 @@ def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
     assert "/joint_states: joint_states: " in log  # dropped, named
     assert "QoS incompatible on /joint_position_controller/commands" in log
     _assert_foreign_named(log, bridge)
+    _assert_sets_refused(rep)
     # logged once per publisher (the run statistics line counts them: "): <reason>")
     assert log.count("rejected: an unlabelled command (no 'tick=k' label) answers no "
                      "lockstep tick") == 1
@@ -179,8 +193,8 @@ def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
     publisher and the unlabelled command of the named source, which real time applies as it
     comes): the reports are the truth, and the forged input is dropped and named."""
     rc, m, rep, log, _ = _launch(tmp_path, SHORT, "realtime",
-                                 f"commands,wrench,future,joint_states,big_push,{FORGED}",
-                                 trusted=True)
+                                 f"commands,wrench,future,joint_states,big_push,params,"
+                                 f"{FORGED}", trusted=True)
     # a fall is the ground truth's or the controller's (the run then ends before the truth's)
     assert m["fell"] == (rep["gt_fallen"] or m["fall_detection"] is not None), log[-3000:]
     assert rc == (1 if m["fell"] else 0), log[-3000:]
@@ -189,7 +203,26 @@ def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
     assert m["sim_bridge"]["rejected"] > 0
     assert set(m["missing_ticks"]) == {"state", "cp", "com", "gt"}  # counted, not an abort
     _assert_foreign_named(log, m["sim_bridge"])
+    _assert_sets_refused(rep)
     assert "pushes_live" not in m["sim_bridge"]
+
+
+def test_a_live_gain_set_during_a_lockstep_walk_changes_it_from_a_logged_tick(
+        tmp_path: Path, clean_short: dict) -> None:
+    """``t_ech`` set on the running cp_controller: successful, logged with the tick it takes
+    effect at, and the walk is no longer the clean one (it walks on)."""
+    from fault_injector import LIVE_SET, PLAN_TICK
+
+    rc, m, rep, log, _ = _launch(tmp_path, SHORT, "lockstep", "live_param")
+    assert rc == 0, log[-3000:]
+    assert rep["param_sets"] == [[*LIVE_SET, True, ""]], rep
+    target, name, value = LIVE_SET
+    applied = re.search(rf"\[{target}\]: tick (\d+): live parameter\(s\) applied: {name} = "
+                        rf"{value!r} \(was ", log)
+    assert applied is not None, log[-3000:]
+    assert PLAN_TICK <= int(applied.group(1)) < m["duration_s"] * 1e3  # set at tick 200 on
+    assert m["steps_completed"] == 2 and m["sim_bridge"]["timeouts"] == 0
+    assert m["cp_error_mean_abs_x_mm"] != clean_short["cp_error_mean_abs_x_mm"]
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])

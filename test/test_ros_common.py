@@ -245,20 +245,22 @@ from sim_bridge.node import SimBridgeNode
 node = SimBridgeNode()
 node.get_clock().now()  # the node's own clock, not a message
 res = node.set_parameters([Parameter("clock_rate", value=50.0)])
-print("SET", res[0].successful, node.get_parameter("clock_rate").value)
+print("SET", res[0].successful, node.get_parameter("clock_rate").value, res[0].reason)
 node.destroy_node()
 rclpy.shutdown()
 """
 
 
-def test_a_parameter_can_be_set_on_the_sim_bridge() -> None:
-    """``ros2 param set /sim_bridge ...`` reaches rclpy's parameter event, stamped with the
-    node's clock (the bridge's /clock message once shadowed that clock and this raised)."""
+def test_a_parameter_set_on_the_sim_bridge_is_refused_with_its_reason() -> None:
+    """``ros2 param set /sim_bridge clock_rate ...`` returns (the bridge's /clock message once
+    shadowed the node's clock and the set raised); the bridge has no live parameter, so it is
+    refused with the reason (test_live_params.py) and the value stays."""
     from cp_walking.core.params import DEFAULT_PARAMS_FILE
 
     out = run_probe(BRIDGE_PARAM_SET, "--params-file", str(DEFAULT_PARAMS_FILE))
     assert out.returncode == 0, out.stderr
-    assert "SET True 50.0" in out.stdout
+    assert "SET False 100.0 Trying to set a read-only parameter: clock_rate" in out.stdout, \
+        out.stdout
 
 
 HANGING_NODE = """

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Self
 
@@ -73,7 +73,9 @@ class ParamSpec:
 
     ``kind`` is one of float, int, bool, str, float_list, str_list. ``default`` None means
     required (the value must come from the params file). ``minimum``/``maximum`` (inclusive)
-    apply to float/int values and to each element of a float_list.
+    apply to float/int values and to each element of a float_list. ``live``: the parameter may
+    be set on a running node (checked by :func:`check_value`, applied by the stage at a tick
+    boundary, :func:`retuned`); every other parameter is read-only once the node runs.
     """
 
     name: str
@@ -83,6 +85,7 @@ class ParamSpec:
     maximum: float | None = None
     choices: tuple[str, ...] = ()
     default: Any = None
+    live: bool = False
 
     def __post_init__(self) -> None:
         # choices may be given as a StrEnum: kept as their plain string values
@@ -141,6 +144,32 @@ def _check_type(node: str, spec: ParamSpec, value: Any) -> Any:
         raise ParameterError(f"unknown parameter kind {spec.kind!r}")
     check_bounds(where, spec, value)
     return value
+
+
+def check_value(node: str, spec: ParamSpec, value: Any) -> Any:
+    """``value`` of ``spec`` checked as at start-up (type, choices, range; lists as lists);
+    raises :class:`ParameterError` naming ``node`` and the parameter."""
+    return _check_type(node, spec, value)
+
+
+def retuned(config: Any, specs: tuple[ParamSpec, ...], changes: Mapping[str, Any],
+            node: str) -> Any:
+    """A copy of the frozen stage ``config`` with ``changes`` applied: each a live parameter
+    of ``specs`` (:attr:`ParamSpec.live`) that is a field of ``config``, checked by
+    :func:`check_value`. Raises :class:`ParameterError` naming ``node`` and the parameter."""
+    by_name = {s.name: s for s in specs}
+    names = {f.name for f in fields(config)}
+    out = {}
+    for name, value in changes.items():
+        spec = by_name.get(name)
+        if spec is None or name not in names:
+            raise ParameterError(f"node '{node}': parameter '{name}' is not one of this "
+                                 "stage's")
+        if not spec.live:
+            raise ParameterError(f"node '{node}': parameter '{name}' is read-only at run "
+                                 "time")
+        out[name] = check_value(node, spec, value)
+    return replace(config, **out)
 
 
 def validate_params(node: str, specs: tuple[ParamSpec, ...], values: dict[str, Any]) -> dict:

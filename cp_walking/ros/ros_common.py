@@ -23,7 +23,12 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.duration import Duration
 from rclpy.exceptions import (
     InvalidParameterTypeException,
@@ -39,7 +44,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cp_walking.core.errors import ParameterError
-from cp_walking.core.params import ParamSpec, check_bounds
+from cp_walking.core.params import ParamSpec, check_bounds, check_value
 from cp_walking.core.sensors import NS_PER_S, TICK_NS
 from cp_walking.ros.cdr import LabelledArrayEncoder, decode_f64_array
 from cp_walking.ros.errors import CdrError, LabelError, MessageError
@@ -106,8 +111,9 @@ _TYPES: dict[str, tuple[Parameter.Type, str]] = {
 
 
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    # read-only unless live: a set on the running node is refused with rclpy's reason
     d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind][0].value,
-                            description=spec.description)
+                            description=spec.description, read_only=not spec.live)
     lo, hi = spec.minimum, spec.maximum
     if spec.kind == "float" and (lo is not None or hi is not None):
         d.floating_point_range = [FloatingPointRange(
@@ -153,6 +159,8 @@ def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
             value = list(value)
         check_bounds(f"node '{name}': parameter '{spec.name}'", spec, value)
         out[spec.name] = value
+        if spec.live and isinstance(node, LoopNode):
+            node.live_specs[spec.name] = spec
     return out
 
 
@@ -174,6 +182,50 @@ class LoopNode(Node):
         #: the origin check of each guarded subscription (:meth:`guarded_subscription`);
         #: LeanLoop takes their messages with the publisher GID
         self.origin_guards: dict[Any, OriginGuard] = {}
+        #: the live parameters (:attr:`ParamSpec.live`, registered by declare_parameters):
+        #: the only ones a set on the running node may change
+        self.live_specs: dict[str, ParamSpec] = {}
+        #: live parameters set and checked, waiting for the node's next tick boundary
+        self.live_pending: dict[str, Any] = {}
+        # first of the on-set callbacks (rclpy inserts at the front): it refuses use_sim_time
+        # before rclpy's TimeSource would swap the clock and its /clock subscription
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Refuse every run-time set but of a live parameter with a valid value (checked by
+        :func:`~cp_walking.core.params.check_value` and :meth:`check_live`), which then waits
+        in :attr:`live_pending` for the node's next tick. A declaration passes. Never raises:
+        no parameter set kills a node."""
+        name = self.get_name()
+        try:
+            changes: dict[str, Any] = {}
+            for p in params:
+                if not self.has_parameter(p.name):
+                    continue  # a declaration (with the start-up overrides): declare_parameters
+                if p.name == "use_sim_time":
+                    return SetParametersResult(successful=False, reason=(
+                        f"node '{name}': use_sim_time cannot change on a running node (its "
+                        "clock and /clock subscription are fixed at start-up)"))
+                spec = self.live_specs.get(p.name)
+                if spec is None:
+                    return SetParametersResult(successful=False, reason=(
+                        f"node '{name}': parameter '{p.name}' is read-only at run time "
+                        "(restart the node to change it)"))
+                changes[p.name] = check_value(name, spec, p.value)
+            if changes:
+                self.check_live({**self.live_pending, **changes})
+                self.live_pending.update(changes)
+                self.get_logger().info(
+                    "live parameter(s) set: " + ", ".join(f"{k} = {v!r}" for k, v in
+                                                          changes.items())
+                    + "; applied at the next tick")
+            return SetParametersResult(successful=True)
+        except Exception as exc:  # noqa: BLE001  (a set must never kill the node)
+            return SetParametersResult(successful=False, reason=str(exc))
+
+    def check_live(self, changes: dict[str, Any]) -> None:
+        """Raise :class:`ParameterError` if ``changes`` (live parameters, each valid alone)
+        cannot be applied together (override: e.g. a dry run on the stage)."""
 
     def guarded_subscription(self, msg_type: Any, topic: str,
                              callback: Callable[[bytes, Origin], None], qos: QoSProfile,

@@ -18,8 +18,10 @@ z0 + the plan's ``com_height`` offset, :mod:`cp_walking.core.plan.com_height`):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
@@ -35,7 +37,7 @@ from cp_walking.core.control.lip import omega as lip_omega
 from cp_walking.core.control.step_adjustment import StepAdjustment, adjust_step
 from cp_walking.core.control.support_polygon import SupportRegion, support_region
 from cp_walking.core.model.robot_model import RobotModel
-from cp_walking.core.params import ParamsConfig, ParamSpec
+from cp_walking.core.params import ParamsConfig, ParamSpec, retuned
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule, GaitStateMachine
 from cp_walking.core.state import (
@@ -65,7 +67,7 @@ CP_CONTROLLER_PARAMS = (
     ParamSpec("controller", "str", "CP tracking law: 'lip' (5) or 'extended' (17)-(18)",
               choices=tuple(CpLaw)),
     ParamSpec("t_ech", "float", "end-of-control-horizon time T_ech of (5)/(18) [s]",
-              minimum=1e-3, maximum=2.0),
+              minimum=1e-3, maximum=2.0, live=True),
     ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
               minimum=0.0, maximum=60.0),
     ParamSpec("min_double_support", "float", "both feet support at least this long around "
@@ -152,6 +154,14 @@ class CpControllerStage:
     def _reference(self, plan: FootstepPlan) -> CpReference:
         return build_reference(plan, self.omega0, preview=self.config.preview_steps,
                                z_nominal=self.z0)
+
+    def retune(self, changes: Mapping[str, Any], node: str = "cp_controller") -> None:
+        """Apply live parameters (``t_ech``) from the next :meth:`update` on: checked as at
+        start-up (:func:`~cp_walking.core.params.retuned`; a read-only or unknown one raises
+        :class:`ParameterError` naming it, and nothing changes)."""
+        config = retuned(self.config, CP_CONTROLLER_PARAMS, changes, node)
+        k_lip = k_d(self.omega0, config.t_ech)
+        self.config, self._k_lip = config, k_lip
 
     @property
     def revision(self) -> int:

@@ -14,8 +14,10 @@ All targets live in the estimator's world frame (leg odometry anchored at the st
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -32,7 +34,7 @@ from cp_walking.core.filters import lowpass_gain
 from cp_walking.core.model.analytic_leg_ik import ClosedFormIK
 from cp_walking.core.model.dls_ik import WholeBodyIK
 from cp_walking.core.model.robot_model import RobotModel
-from cp_walking.core.params import ParamsConfig, ParamSpec
+from cp_walking.core.params import ParamsConfig, ParamSpec, retuned
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import elapsed_periods
@@ -66,13 +68,14 @@ WHOLE_BODY_PARAMS = (
               "sum and the estimated CoM height, with the measured moment terms in the "
               "feedforward) or 'lip' (F_z = m g, the planned CoM height, no moment term); the "
               "same for both CP laws", choices=tuple(ZmpModel)),
-    ParamSpec("k_f", "float", "force gain k_f of (21)-(22) [1/kg]", minimum=1e-6, maximum=10.0),
+    ParamSpec("k_f", "float", "force gain k_f of (21)-(22) [1/kg]", minimum=1e-6, maximum=10.0,
+              live=True),
     ParamSpec("feedforward_gain", "float", "gain of the model feedforward F_x,d/m "
               "(0 = the paper's pure (22))", minimum=0.0, maximum=2.0),
     ParamSpec("zmp_filter_time", "float", "time constant of a first-order filter on the "
               "projected ZMP before (21)-(22) [s]: the ZMP control bandwidth; it keeps the "
               "commanded CoM acceleration from jumping, which stiff joints turn into foot "
-              "tilting", minimum=0.0, maximum=0.2),
+              "tilting", minimum=0.0, maximum=0.2, live=True),
     ParamSpec("accel_limit", "float", "bound on the commanded CoM acceleration [m/s^2]",
               minimum=0.1, maximum=100.0),
     ParamSpec("touchdown_depth", "float", "how far below the expected ground a swing foot that "
@@ -185,6 +188,17 @@ class WholeBodyStage:
         self._retargets: list[tuple[float, float, float, float]] = []
         #: the plan revision in force (the CP command names the one of each tick)
         self.plan_revision = 0
+
+    def retune(self, changes: Mapping[str, Any],
+               node: str = "zmp_admittance_controller") -> None:
+        """Apply live parameters (``k_f``, ``zmp_filter_time``) from the next :meth:`update`
+        on: checked as at start-up (:func:`~cp_walking.core.params.retuned`; a read-only or
+        unknown one raises :class:`ParameterError` naming it, and nothing changes). The
+        integrators and the filter keep their state."""
+        config = retuned(self.config, WHOLE_BODY_PARAMS, changes, node)
+        alpha = lowpass_gain(config.dt, config.zmp_filter_time)
+        self.admittance.set_k_f(config.k_f)
+        self.config, self._zmp_alpha = config, alpha
 
     def revise(self, plan: FootstepPlan, revision: int, swing_phase: float) -> None:
         """Use revision ``revision`` of the plan (a step adjustment: same timing, moved

@@ -91,6 +91,10 @@ class ZmpAdmittance:
         """Force gain ``k_f`` (1/kg)."""
         return self._k_f
 
+    def set_k_f(self, k_f: float) -> None:
+        """Use the force gain ``k_f`` [1/kg] from the next :meth:`step` on (state kept)."""
+        self._k_f = require_positive("k_f", k_f)
+
     @property
     def state(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Commanded CoM ``(x_d (2,) m, v_d (2,) m/s)``."""

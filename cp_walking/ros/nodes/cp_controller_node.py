@@ -58,6 +58,8 @@ class CpControllerNode(GraphNode):
     def _on_state(self, raw: bytes) -> None:
         try:
             state = EstimatedState.from_array(STATE_CODEC.unpack_raw(raw, STATE))
+            if self.live_pending:  # a live parameter set: from this tick on
+                self.apply_live(tick_of_seconds(state.t))
             cmd = self.stage.update(state)
             self.pub.publish(CP_COMMAND_CODEC.pack_raw(cmd.to_array(self._out), self._enc))
             if self.stage.revision != self._published_revision:

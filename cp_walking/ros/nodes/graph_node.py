@@ -16,7 +16,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.model.robot_model import RobotModel
+from cp_walking.core.params import retuned
 from cp_walking.core.plan.footsteps import FootstepPlan
 from cp_walking.ros.node_params import PLAN_LIMIT_PARAMS, ROBOT_PARAM, node_robot, robot_values
 from cp_walking.ros.plan_input import PlanInput
@@ -38,6 +40,9 @@ class GraphNode(LoopNode):
         #: params file's (a node cannot tell a file value from a ``-p`` one)
         self.robot = node_robot(node_name, declared)
         self.params: dict[str, Any] = robot_values(node_name, table, declared, self.robot)
+        self.spec_table = table
+        #: the node's stage once the plan is in (:meth:`on_plan`): live parameters retune it
+        self.stage: Any = None
         self._robot_model: RobotModel | None = None
         self.plan: FootstepPlan | None = None
         self.plan_input = PlanInput(self, REVISIONS_QOS, self.params, self._on_plan_msg)
@@ -56,9 +61,32 @@ class GraphNode(LoopNode):
                 self.get_logger().warning("a new footstep plan arrived while walking: ignored")
             return
         self.plan = plan
+        self.params.update(self.live_pending)  # set before the plan: the stage starts with it
+        self.live_pending = {}
         self.on_plan(plan)
         self.lean.rebuild()
         self.get_logger().info(f"footstep plan received ({len(plan.steps)} steps); ready")
+
+    def check_live(self, changes: dict[str, Any]) -> None:
+        """A dry run of ``changes`` on the stage's config (the path of :meth:`apply_live`)."""
+        if self.stage is not None:
+            retuned(self.stage.config, tuple(self.spec_table), changes, self.get_name())
+
+    def apply_live(self, tick: int) -> None:
+        """Apply the live parameters set since the last tick (:attr:`live_pending`) to the
+        stage, at the boundary before ``tick``; logged with the tick. Call only when
+        :attr:`live_pending` is not empty (the hot path tests it)."""
+        changes, self.live_pending = self.live_pending, {}
+        was = {k: self.params.get(k) for k in changes}
+        try:
+            self.stage.retune(changes, self.get_name())
+        except CpWalkingError as exc:  # checked at the set: only a bug gets here
+            self.get_logger().error(f"tick {tick}: live parameters {changes} not applied: "
+                                    f"{exc}")
+            return
+        self.params.update(changes)
+        self.get_logger().info(f"tick {tick}: live parameter(s) applied: " + ", ".join(
+            f"{k} = {v!r} (was {was[k]!r})" for k, v in changes.items()))
 
     @property
     def robot_model(self) -> RobotModel:

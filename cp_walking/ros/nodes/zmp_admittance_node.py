@@ -106,6 +106,8 @@ class ZmpAdmittanceNode(GraphNode):
                 return
             self._revisions = {r: p for r, p in self._revisions.items() if r > c.plan_revision}
         self._last_tick = tick
+        if self.live_pending:  # a live parameter set: from this tick on
+            self.apply_live(tick)
         try:
             wb = self.stage.update(s, c, plan)
         except CpWalkingError as exc:
