@@ -347,3 +347,66 @@ def test_bad_parameters_exit_2_before_any_process_starts(tmp_path: Path, change:
         assert out.returncode == 2, out.stderr[-2000:]
         assert phrase in out.stderr, out.stderr[-2000:]
         assert "started" not in out.stderr and "Traceback" not in out.stderr
+
+
+def test_two_launches_under_one_namespace_both_exit_3_naming_the_other(tmp_path: Path) -> None:
+    """Two `launch --namespace r1` in one domain, the second 0.5 s after the first (before the
+    first one's publishers exist, so the start-up check passes): each sees the other's nodes
+    under its namespace while it runs, stops with exit 3 naming them, and reports no walk of
+    the other's."""
+    plan_file = tmp_path / "plan.yaml"
+    save_plan(SHORT, plan_file)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    procs, logs = [], []
+    try:
+        for name in ("a", "b"):
+            logs.append(tmp_path / f"{name}.log")
+            procs.append(subprocess.Popen(
+                [*_cli(), "launch", "--plan", str(plan_file), "--mode", "lockstep",
+                 "--compose", "all", "--namespace", "r1", "--metrics",
+                 str(tmp_path / f"{name}.json")], env=env, stdout=subprocess.DEVNULL,
+                stderr=logs[-1].open("w"), start_new_session=True))
+            time.sleep(0.5)
+        codes = [p.wait(240) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+    texts = [log.read_text() for log in logs]
+    assert codes == [3, 3], [t[-2000:] for t in texts]
+    for name, text in zip(("a", "b"), texts, strict=True):
+        assert "another graph runs under namespace /r1 in ROS_DOMAIN_ID=" in text, text[-2000:]
+        assert "2 nodes named /r1/cp_walking_launcher" in text, text[-2000:]
+        m = json.loads((tmp_path / f"{name}.json").read_text())
+        assert m["exit_reason"].startswith("another graph runs under namespace /r1"), m
+        assert m["fall_detected_by"] == [] and "the controller detected a fall" not in text
+
+
+def test_a_failed_recording_ends_with_its_reason_and_exit_3(tmp_path: Path) -> None:
+    """`launch --record` whose bag cannot grow past 1 MB (RLIMIT_FSIZE on the launch and its
+    processes, as a full disk: the writes fail with EFBIG): exit 3, and the metrics'
+    exit_reason names the failed recording instead of saying the robot walked."""
+    plan_file = tmp_path / "plan.yaml"
+    save_plan(SHORT, plan_file)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    metrics, log = tmp_path / "metrics.json", tmp_path / "launch.log"
+    cmd = " ".join([*_cli(), "launch", "--plan", str(plan_file), "--mode", "lockstep",
+                    "--compose", "all", "--record", str(tmp_path / "bag"), "--metrics",
+                    str(metrics)])
+    proc = subprocess.Popen(["bash", "-c", f"ulimit -f 1024; exec {cmd}"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
+                            start_new_session=True)
+    try:
+        rc = proc.wait(240)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    text = log.read_text()
+    m = json.loads(metrics.read_text())
+    assert rc == 3, text[-3000:]
+    assert m["exit_reason"].startswith("recording failed"), (m["exit_reason"], text[-2000:])
+    assert m["recording"]["error"], m["recording"]

@@ -54,6 +54,7 @@ from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.names import normalize_namespace
+from cp_walking.ros.origin import qualified
 from sim_bridge.disturbance import (
     Push,
     PushError,
@@ -97,6 +98,11 @@ PRODUCERS = {"state": "state_estimator", "cp": "cp_controller",
 #: the launcher's node: the sim bridge starts once it subscribes to the ground truth
 OBSERVER_NODE = "cp_walking_launcher"
 EXTRA_TIME = 0.5  # [s] after the plan's end, as run_walk
+#: [s] between two checks for another graph under the namespace (node names counted)
+GRAPH_CHECK_S = 0.25
+#: [s] most a launcher that found another graph stays visible for it (:meth:`_Observer.linger`)
+OTHER_GRAPH_LINGER_S = 5.0
+OTHER_GRAPH = "another graph runs under namespace"
 #: control rate of a real-time launch whose params file keeps the default (1000 Hz) and no
 #: --control-rate is given: on 2 cores one process per node walks the paper plan in real time
 #: at 250 Hz in 6 of 6 runs with the bridge at 999.3-999.9 Hz, at 500 Hz in 3 of 6, at
@@ -200,6 +206,7 @@ class _Observer:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = LoopNode(OBSERVER_NODE, context=self.context, namespace=namespace)
+        self.domain_id = domain_id
         self.n = n
         self.rows = {"state": np.full((n, len(STATE_FIELDS)), np.nan),
                      "cp": np.full((n, len(CP_COMMAND_FIELDS)), np.nan),
@@ -275,6 +282,32 @@ class _Observer:
             self.lean.spin_once(20_000_000)
         return [f"{t}: {i.node_namespace.rstrip('/')}/{i.node_name}"
                 for t in self._foreign_topics for i in self.node.get_publishers_info_by_topic(t)]
+
+    def other_graph(self, names: Sequence[str]) -> str:
+        """Why another graph runs under this namespace and domain (two nodes of one of
+        ``names``, this graph's node names and the launcher's, or of the launcher), or ''.
+        Called all the time the graph runs, not only at the start: a second launch with the
+        same namespace, or a duplicate node name, is seen whenever it appears."""
+        ns = self.node.get_namespace()
+        counts: dict[str, int] = {}
+        for name, node_ns in self.node.get_node_names_and_namespaces():
+            if node_ns == ns and name in names:
+                counts[name] = counts.get(name, 0) + 1
+        twice = sorted(n for n, c in counts.items() if c > 1)
+        if not twice:
+            return ""
+        return (f"{OTHER_GRAPH} {ns} in ROS_DOMAIN_ID={self.domain_id}: "
+                + ", ".join(f"{counts[n]} nodes named {qualified(ns, n)}" for n in twice)
+                + " (a second launch with this namespace, or a duplicate node name): its "
+                "messages would mix with this graph's")
+
+    def linger(self, names: Sequence[str], timeout_s: float = OTHER_GRAPH_LINGER_S) -> None:
+        """Stay in the graph (this node alone, the graph's processes stopped) while the other
+        graph of :meth:`other_graph` is still there, at most ``timeout_s``: so that it sees
+        this one too and stops, whichever of the two saw the other first."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end and self.other_graph(names):
+            self.lean.spin_once(50_000_000)
 
     def connect(self) -> bool:
         """Subscribe to the ground truth once the other topics have publishers; True when done."""
@@ -548,6 +581,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     except RuntimeError as exc:  # the recorder did not start
         result.code, result.message = 3, str(exc)
     finally:
+        if result.message.startswith(OTHER_GRAPH):
+            obs.linger(_graph_names(layout))
         obs.close()
     wall = time.monotonic() - t_start
     after_fall = None if obs.t_fall is None else time.monotonic() - obs.t_fall
@@ -574,6 +609,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         if (r["error"] or r["recorder_exit_code"]) and result.code in (0, 1):
             result.code = 3
             result.message = f"recording failed: {r['error'] or r['recorder_exit_code']}"
+            m["exit_reason"] = result.message  # the metrics agree with the exit code
             say(f"ERROR: {result.message}")
     say(f"done: {m['duration_s']:.2f} s simulated, fell={m['fell']}, steps "
         f"{m['steps_completed']}/{n_steps}, missing rows {m.get('missing_ticks')}, "
@@ -601,6 +637,11 @@ def _view_port_problem(port: int) -> str:
     return ""
 
 
+def _graph_names(layout: dict) -> list[str]:
+    """The node names of this graph and its launcher (:meth:`_Observer.other_graph`)."""
+    return [OBSERVER_NODE, *(nm for nodes in layout.values() for nm in nodes)]
+
+
 def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan,
            walk_start: float, n: int, stall_timeout: float, lockstep: bool,
            say: Callable[[str], None]) -> tuple[int, str, dict[str, float]]:
@@ -613,10 +654,18 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
     cpu0: dict[str, tuple[int, float]] = {}
     code, message = 0, ""
     t_end: float | None = None  # wall time the ground truth reached the end
+    names = _graph_names(layout)
+    next_graph_check = 0.0
     while True:
         obs.connect()
         obs.lean.spin_once()
         now = time.monotonic()
+        if now >= next_graph_check:  # another graph under this namespace: never ours to report
+            next_graph_check = now + GRAPH_CHECK_S
+            other = obs.other_graph(names)
+            if other:
+                code, message = 3, other
+                break
         if obs.t_fall is None and (obs.fallen_at is not None
                                    or obs.controller_fall is not None):
             obs.t_fall = now
