@@ -384,10 +384,12 @@ def test_two_launches_under_one_namespace_both_exit_3_naming_the_other(tmp_path:
         assert m["fall_detected_by"] == [] and "the controller detected a fall" not in text
 
 
-def test_a_failed_recording_ends_with_its_reason_and_exit_3(tmp_path: Path) -> None:
-    """`launch --record` whose bag cannot grow past 1 MB (RLIMIT_FSIZE on the launch and its
+def test_a_failed_recording_ends_with_its_reason_and_its_report_says_so(tmp_path: Path) -> None:
+    """`launch --record` whose bag cannot grow past 4 MB (RLIMIT_FSIZE on the launch and its
     processes, as a full disk: the writes fail with EFBIG): exit 3, and the metrics'
-    exit_reason names the failed recording instead of saying the robot walked."""
+    exit_reason names the failed recording instead of saying the robot walked; `report` on
+    the partial bag says so first, in its metrics, and with exit 3 (unless
+    --allow-incomplete)."""
     plan_file = tmp_path / "plan.yaml"
     save_plan(SHORT, plan_file)
     env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
@@ -396,7 +398,7 @@ def test_a_failed_recording_ends_with_its_reason_and_exit_3(tmp_path: Path) -> N
     cmd = " ".join([*_cli(), "launch", "--plan", str(plan_file), "--mode", "lockstep",
                     "--compose", "all", "--record", str(tmp_path / "bag"), "--metrics",
                     str(metrics)])
-    proc = subprocess.Popen(["bash", "-c", f"ulimit -f 1024; exec {cmd}"], env=env,
+    proc = subprocess.Popen(["bash", "-c", f"ulimit -f 4096; exec {cmd}"], env=env,
                             stdout=subprocess.DEVNULL, stderr=log.open("w"),
                             start_new_session=True)
     try:
@@ -410,3 +412,15 @@ def test_a_failed_recording_ends_with_its_reason_and_exit_3(tmp_path: Path) -> N
     assert rc == 3, text[-3000:]
     assert m["exit_reason"].startswith("recording failed"), (m["exit_reason"], text[-2000:])
     assert m["recording"]["error"], m["recording"]
+    # the report on what was recorded says in its first line that the run is not all there
+    out = tmp_path / "report.json"
+    rep = subprocess.run([*_cli(), "report", str(tmp_path / "bag"), "--metrics", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert rep.returncode == 3, rep.stdout + rep.stderr
+    assert rep.stdout.startswith("INCOMPLETE bag: the recording stops at tick "), rep.stdout
+    r = json.loads(out.read_text())
+    assert r["complete"] is False and r["ticks_expected"] == 3900, r
+    assert r["ticks_missing"] > 0 and r["messages_missing"]["gt"] > 0, r
+    allowed = subprocess.run([*_cli(), "report", str(tmp_path / "bag"), "--allow-incomplete"],
+                             capture_output=True, text=True, timeout=120)
+    assert allowed.returncode == 0, allowed.stdout + allowed.stderr  # (it walked so far)

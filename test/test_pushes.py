@@ -264,8 +264,9 @@ def test_a_push_on_the_topic_changes_the_lockstep_walk_from_the_tick_it_arrives(
     th = threading.Thread(target=pusher, daemon=True)
     th.start()
     try:
+        # (the bridge takes live pushes only from the nodes named: origin checks)
         res = run_launch(PAPER, "extended", "lockstep", 4.0, progress=False, domain_id=domain,
-                         compose="all")
+                         compose="all", push_sources=["push_test"])
     finally:
         time.sleep(0.5)
         stop.set()

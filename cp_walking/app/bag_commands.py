@@ -87,7 +87,8 @@ def add_replay_parser(sub: Subparsers) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    """CLI handler of ``cp-walking report``: 0 walked, 1 fell, 2 bad bag / usage."""
+    """CLI handler of ``cp-walking report``: 0 walked, 1 fell, 2 bad bag / usage, 3 the bag
+    lacks part of its run (said in the first line; 0 / 1 with ``--allow-incomplete``)."""
     from cp_walking.app.evaluation import video  # first: it picks MuJoCo's GL backend
     from cp_walking.app.evaluation.bag_report import report
     from cp_walking.app.evaluation.table import print_table
@@ -98,6 +99,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     except (CpWalkingError, OSError) as exc:
         print(f"cp-walking report: {exc}", file=sys.stderr)
         return 2
+    if run.incomplete:
+        print(f"INCOMPLETE bag: {run.incomplete}: the report covers {run.n} of "
+              f"{run.end} ticks ({metrics['ticks_missing']} missing; messages missing per "
+              f"row topic: {run.missing})")
     for w in info.warnings:
         print(f"cp-walking report: warning: {w}", file=sys.stderr)
     print(f"bag: {info.folder} ({sum(info.counts.values())} messages, {run.n} ticks)")
@@ -128,6 +133,8 @@ def cmd_report(args: argparse.Namespace) -> int:
             print(f"cp-walking report: video: {exc}", file=sys.stderr)
             return 2
         print(f"video written to {video_opts.path}")
+    if run.incomplete and not args.allow_incomplete:
+        return 3
     return 1 if metrics["fell"] else 0
 
 
@@ -138,6 +145,8 @@ def add_report_parser(sub: Subparsers) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="Fig. 7-style plot; also writes "
                    "OUT_zmp.png (ZMP vs support polygon) and OUT_top.png (top view)")
     p.add_argument("--metrics", metavar="OUT.json", help="write the metrics JSON here")
+    p.add_argument("--allow-incomplete", action="store_true", help="exit 0 / 1 on a bag that "
+                   "lacks part of its run (a killed or failed recording) instead of 3")
     p.add_argument("--params", default=str(DEFAULT_PARAMS_FILE),
                    help="parameters YAML (walk start) when the bag has no cp_walking metadata")
     p.add_argument("--controller", choices=("lip", "extended"),

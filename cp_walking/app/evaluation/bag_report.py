@@ -14,16 +14,17 @@ parameters file.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cp_walking.app.evaluation.metrics import WalkLog, log_from_rows, walk_metrics
+from cp_walking.app.evaluation.metrics import FALL_HOLD_S, WalkLog, log_from_rows, walk_metrics
 from cp_walking.core.errors import PlanError
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.core.plan.footsteps import FootstepPlan, plan_from_yaml
+from cp_walking.core.sensors import TICK_NS
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.description.robot import load_robot
 from cp_walking.ros import messages as m
@@ -60,6 +61,12 @@ class BagRun:
     rows: dict[str, np.ndarray]
     n: int
     fallen_at: int | None
+    #: ticks the recorded run had (its planned ticks up to its end: a fall, the controller's
+    #: detection plus the hold), and per row topic the ticks of it that have no message
+    end: int = 0
+    missing: dict[str, int] = field(default_factory=dict)
+    #: why the bag does not hold the whole run ('' if it does: :func:`completeness`)
+    incomplete: str = ""
 
 
 def bag_topic(info: BagInfo, topic: str) -> str:
@@ -140,7 +147,41 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
     if n == 0:
         raise BagError(f"{info.folder}: no tick has all of {list(by_topic)}")
     rows = {k: np.array([found[k][i] for i in range(n)]) for k in ROW_TOPICS}
-    return BagRun(plan, controller, walk_start, rows, n, fallen_at)
+    end = n_max if fallen_at is None else min(n_max, fallen_at + 1)
+    detected = _controller_fall_tick(info)
+    if detected is not None:
+        end = min(end, detected + int(round(FALL_HOLD_S / (TICK_NS * 1e-9))) + 1)
+    lacking = {k: sum(1 for i in range(end) if i not in d) for k, d in found.items()}
+    return BagRun(plan, controller, walk_start, rows, n, fallen_at, end, lacking,
+                  completeness(info, end, lacking, found["gt"]))
+
+
+def _controller_fall_tick(info: BagInfo) -> int | None:
+    """The tick of the controller's fall report (``cp_walking/fall``) in the bag, or None."""
+    topic = bag_topic(info, m.FALL)
+    if topic not in info.topics:
+        return None
+    for raw in iter_raw(info, [topic]):
+        head = str(getattr(deserialize(raw), "data", "")).partition(":")[0]
+        try:
+            return m.label_tick([head])
+        except ValueError:
+            return None
+    return None
+
+
+def completeness(info: BagInfo, end: int, missing: dict[str, int],
+                 gt: dict[int, Any]) -> str:
+    """Why the bag lacks part of its run, or '': not closed (a killed recorder), the ground
+    truth (published on every tick) ending before the run's ``end``, or, in lockstep (every
+    row on every tick), a missing row."""
+    why = [w for w in info.warnings if "not closed" in w]
+    last = max(gt, default=-1)
+    if last + 1 < end:
+        why.append(f"the recording stops at tick {last}, the run had {end} ticks")
+    if info.run_info.get("mode") == "lockstep" and any(missing.values()):
+        why.append("missing rows " + ", ".join(f"{k} {v}" for k, v in missing.items() if v))
+    return "; ".join(why)
 
 
 def bag_robot(info: BagInfo) -> str | None:
@@ -215,4 +256,7 @@ def report(bag: str | Path, params_file: str | Path = DEFAULT_PARAMS_FILE,
     run = load_run(info, params_file, controller)
     log = log_from_rows(run.plan, run.walk_start, run.rows, run.n, bag_robot(info))
     metrics = walk_metrics(log, run.controller, len(run.plan.steps))
+    metrics.update({"complete": not run.incomplete, "incomplete_reason": run.incomplete,
+                    "ticks_expected": run.end, "ticks_missing": max(run.end - run.n, 0),
+                    "messages_missing": dict(run.missing)})
     return metrics, log, run, info
