@@ -424,3 +424,37 @@ def test_a_failed_recording_ends_with_its_reason_and_its_report_says_so(tmp_path
     allowed = subprocess.run([*_cli(), "report", str(tmp_path / "bag"), "--allow-incomplete"],
                              capture_output=True, text=True, timeout=120)
     assert allowed.returncode == 0, allowed.stdout + allowed.stderr  # (it walked so far)
+
+
+def test_a_stopped_node_is_named_by_the_launcher_in_real_time(tmp_path: Path) -> None:
+    """SIGSTOP of the estimator's process for 3 s during a real-time walk (one process per
+    node): the launcher names it as stalled (throttled) and the metrics list it; the exit
+    code is the ground truth's as ever."""
+    plan_file = tmp_path / "plan.yaml"
+    save_plan(SHORT, plan_file)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    log, metrics = tmp_path / "launch.log", tmp_path / "metrics.json"
+    proc = subprocess.Popen([*_cli(), "launch", "--plan", str(plan_file), "--mode", "realtime",
+                             "--compose", "none", "--metrics", str(metrics)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
+                            start_new_session=True)
+    try:
+        _wait_for(log, "graph connected; walking", proc)
+        pid = int(re.search(r"started state_estimator \(pid (\d+)\)", log.read_text())[1])
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(3.0)  # the fault's length, not an assertion
+        os.kill(pid, signal.SIGCONT)
+        rc = proc.wait(240)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    text = log.read_text()
+    m = json.loads(metrics.read_text())
+    assert "node 'state_estimator' has answered nothing since tick " in text, text[-3000:]
+    lines = [ln for ln in text.splitlines() if "has answered nothing" in ln]
+    assert all("'state_estimator'" in ln for ln in lines), lines  # the first silent one only
+    assert len(lines) <= 4 + 1, lines  # once a second at most over the 3 s
+    assert m["stalled_nodes"]["state_estimator"]["lag_ticks"] > 500, m["stalled_nodes"]
+    assert rc == (1 if m["fell"] else 0), text[-3000:]

@@ -103,6 +103,10 @@ GRAPH_CHECK_S = 0.25
 #: [s] most a launcher that found another graph stays visible for it (:meth:`_Observer.linger`)
 OTHER_GRAPH_LINGER_S = 5.0
 OTHER_GRAPH = "another graph runs under namespace"
+#: [ticks] a control node whose rows lag the ground truth by more is named as stalled (0.5 s
+#: of sim time: 125 control periods at 250 Hz; real time skips a few, not that many)
+STALL_LAG_TICKS = 500
+STALL_LOG_S = 1.0  # [s] between two log lines naming a stalled node
 #: control rate of a real-time launch whose params file keeps the default (1000 Hz) and no
 #: --control-rate is given: on 2 cores one process per node walks the paper plan in real time
 #: at 250 Hz in 6 of 6 runs with the bridge at 999.3-999.9 Hz, at 500 Hz in 3 of 6, at
@@ -226,6 +230,9 @@ class _Observer:
         self.last_tick = -1  # newest ground-truth tick
         self.last_row_ns = time.monotonic_ns()  # wall time of the newest row of any topic
         self.t_fall: float | None = None  # wall time a fall was first seen
+        #: the newest tick of each row topic, and the nodes found silent (:meth:`stalled_node`)
+        self.key_tick = {"state": -1, "cp": -1, "com": -1, "gt": -1}
+        self.stalled: dict[str, dict[str, int]] = {}
         self._foreign_topics = (GROUND_TRUTH, JOINT_COMMANDS)
 
         def sub(key: str, topic: str, layout: LabelledLayout | RecordCodec,
@@ -241,6 +248,8 @@ class _Observer:
                     self.rows[key][k] = a
                     self.count[key] += 1
                     self.last_row_ns = time.monotonic_ns()
+                    if k > self.key_tick[key]:
+                        self.key_tick[key] = k
                     if key == "gt":
                         self.last_tick = max(self.last_tick, k)
                         if a[GT["fallen"]] > 0.5 and (self.fallen_at is None
@@ -300,6 +309,20 @@ class _Observer:
                 + ", ".join(f"{counts[n]} nodes named {qualified(ns, n)}" for n in twice)
                 + " (a second launch with this namespace, or a duplicate node name): its "
                 "messages would mix with this graph's")
+
+    def stalled_node(self, lag: int = STALL_LAG_TICKS) -> tuple[str, int] | None:
+        """The first node of the control chain (estimator, CP controller, whole-body
+        controller) whose rows lag the ground truth by more than ``lag`` ticks, with its last
+        tick, or None; it is noted in :attr:`stalled` (the most ticks it lagged by)."""
+        gt = self.key_tick["gt"]
+        for key in ("state", "cp", "com"):
+            last = self.key_tick[key]
+            if last >= 0 and gt - last > lag:
+                node = PRODUCERS[key]
+                seen = self.stalled.setdefault(node, {"last_tick": last, "lag_ticks": 0})
+                seen["last_tick"], seen["lag_ticks"] = last, max(seen["lag_ticks"], gt - last)
+                return node, last
+        return None
 
     def linger(self, names: Sequence[str], timeout_s: float = OTHER_GRAPH_LINGER_S) -> None:
         """Stay in the graph (this node alone, the graph's processes stopped) while the other
@@ -594,7 +617,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     m.update({"mode": mode, "compose": compose, "ros_domain_id": domain_id,
               "control_rate": params["state_estimator"]["control_rate"],
               "wall_time_s": wall, "wall_after_fall_s": after_fall, "cpu_percent": cpu,
-              "sim_bridge": stats,
+              "sim_bridge": stats, "stalled_nodes": obs.stalled,
               "real_time_factor": stats.get("real_time_factor", float("nan")),
               "exit_reason": result.message or ("fell" if m["fell"] else "walked")})
     if rec is not None:
@@ -655,7 +678,7 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
     code, message = 0, ""
     t_end: float | None = None  # wall time the ground truth reached the end
     names = _graph_names(layout)
-    next_graph_check = 0.0
+    next_graph_check = next_stall_log = 0.0
     while True:
         obs.connect()
         obs.lean.spin_once()
@@ -698,6 +721,10 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
             message = (f"graph stalled at tick {seen} ({obs.describe_gaps()})"
                        if seen >= 0 else "graph did not connect")
             break
+        if now >= next_stall_log and (stall := obs.stalled_node()) is not None:
+            next_stall_log = now + STALL_LOG_S
+            say(f"node '{stall[0]}' has answered nothing since tick {stall[1]} (the ground "
+                f"truth is at tick {obs.key_tick['gt']}): stalled")
         if now - last_progress > 0.5 and seen >= 0:
             say(f"sim t={seen * TICK:6.3f} s  step "
                 f"{schedule.steps_completed(seen * TICK - walk_start)} of {len(plan.steps)}  "
