@@ -378,7 +378,9 @@ def test_two_launches_under_one_namespace_both_exit_3_naming_the_other(tmp_path:
     assert codes == [3, 3], [t[-2000:] for t in texts]
     for name, text in zip(("a", "b"), texts, strict=True):
         assert "another graph runs under namespace /r1 in ROS_DOMAIN_ID=" in text, text[-2000:]
-        assert "2 nodes named /r1/cp_walking_launcher" in text, text[-2000:]
+        # (the launchers, or the graphs' nodes: whichever discovery showed first)
+        assert re.search(r"another graph runs under namespace /r1 in ROS_DOMAIN_ID=\d+: "
+                         r"2 nodes named /r1/\w+", text), text[-2000:]
         m = json.loads((tmp_path / f"{name}.json").read_text())
         assert m["exit_reason"].startswith("another graph runs under namespace /r1"), m
         assert m["fall_detected_by"] == [] and "the controller detected a fall" not in text

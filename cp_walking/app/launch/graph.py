@@ -100,8 +100,9 @@ OBSERVER_NODE = "cp_walking_launcher"
 EXTRA_TIME = 0.5  # [s] after the plan's end, as run_walk
 #: [s] between two checks for another graph under the namespace (node names counted)
 GRAPH_CHECK_S = 0.25
-#: [s] most a launcher that found another graph stays visible for it (:meth:`_Observer.linger`)
-OTHER_GRAPH_LINGER_S = 5.0
+#: [s] least and most a launcher that found another graph stays visible for it
+#: (:meth:`_Observer.linger`; Fast DDS announces a participant every 3 s)
+OTHER_GRAPH_LINGER_MIN_S, OTHER_GRAPH_LINGER_S = 3.0, 6.0
 OTHER_GRAPH = "another graph runs under namespace"
 #: [ticks] a control node whose rows lag the ground truth by more is named as stalled (0.5 s
 #: of sim time: 125 control periods at 250 Hz; real time skips a few, not that many)
@@ -324,12 +325,21 @@ class _Observer:
                 return node, last
         return None
 
-    def linger(self, names: Sequence[str], timeout_s: float = OTHER_GRAPH_LINGER_S) -> None:
-        """Stay in the graph (this node alone, the graph's processes stopped) while the other
-        graph of :meth:`other_graph` is still there, at most ``timeout_s``: so that it sees
-        this one too and stops, whichever of the two saw the other first."""
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end and self.other_graph(names):
+    def linger(self, names: Sequence[str], timeout_s: float = OTHER_GRAPH_LINGER_S,
+               least_s: float = OTHER_GRAPH_LINGER_MIN_S) -> None:
+        """Stay in the graph (this node alone, this graph's processes stopped) so that the
+        other graph sees this one too and stops, whichever of the two saw the other first:
+        at least ``least_s`` (a participant may take a discovery announcement period to be
+        seen), then while the other graph's nodes (``names`` but the launcher's) are still
+        there, at most ``timeout_s``."""
+        t0 = time.monotonic()
+        graph = set(names) - {OBSERVER_NODE}
+        ns = self.node.get_namespace()
+        while (elapsed := time.monotonic() - t0) < timeout_s:
+            if elapsed >= least_s and not any(
+                    node_ns == ns and name in graph
+                    for name, node_ns in self.node.get_node_names_and_namespaces()):
+                return  # the other graph stopped: it has seen this one
             self.lean.spin_once(50_000_000)
 
     def connect(self) -> bool:
