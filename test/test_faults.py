@@ -52,11 +52,34 @@ def _wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 90
         time.sleep(0.05)
 
 
+#: the injector's second node, which the hostile runs name as a command and push source
+TRUSTED = "trusted_client"
+#: what the injector forges from its foreign node (not the graph's, not named anywhere)
+FORGED = "labelled,unlabelled,forged_plan,big_plan,push"
+
+
+def _trusting_params(tmp: Path) -> Path:
+    """The package's params with the bridge taking commands and pushes from :data:`TRUSTED`
+    too (so that its malformed and out-of-bounds input reaches the content checks)."""
+    import yaml
+
+    params = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text())
+    params["/**/sim_bridge"]["ros__parameters"].update(
+        accept_commands_from=[TRUSTED], accept_pushes_from=[TRUSTED])
+    out = tmp / "trusting.yaml"
+    out.write_text(yaml.safe_dump(params))
+    return out
+
+
 def _launch(tmp: Path, plan, mode: str = "lockstep", faults: str = "",  # noqa: ANN001
-            extra: tuple[str, ...] = ()) -> tuple[int, dict, dict, str, int]:
+            extra: tuple[str, ...] = (), trusted: bool = False
+            ) -> tuple[int, dict, dict, str, int]:
     """One `cp-walking launch` (composed) in a free domain given as the caller's, with the
-    injector (``faults``) joining once the processes started. Returns the exit code, the
-    metrics, the injector's report, the launch's log and the domain."""
+    injector (``faults``) joining once the processes started (with its :data:`TRUSTED` node
+    and a params file naming it, ``trusted``). Returns the exit code, the metrics, the
+    injector's report, the launch's log and the domain."""
+    if trusted:
+        extra = (*extra, "--params", str(_trusting_params(tmp)))
     plan_file = tmp / "plan.yaml"
     save_plan(plan, plan_file)
     domain = free_domain()
@@ -70,7 +93,8 @@ def _launch(tmp: Path, plan, mode: str = "lockstep", faults: str = "",  # noqa: 
     try:
         _wait_for(log, "started container", proc)
         inj = subprocess.Popen([sys.executable, str(INJECTOR), "--domain", str(domain),
-                                "--faults", faults, "--report", str(report)], env=env,
+                                "--faults", faults, "--report", str(report),
+                                *(["--trusted", TRUSTED] if trusted else [])], env=env,
                                stderr=subprocess.DEVNULL)
         rc = proc.wait(240)
     finally:
@@ -89,13 +113,53 @@ def clean_short() -> dict:
     return run_walk(SHORT, "extended").metrics
 
 
+#: the metrics a hostile lockstep run must share with the clean in-process walk, to the bit
+EXACT = ("cp_error_mean_abs_x_mm", "cp_error_mean_abs_y_mm", "cp_error_max_abs_x_mm",
+         "cp_error_max_abs_y_mm", "zmp_in_support_fraction", "steps_completed", "fell")
+
+
+def _assert_foreign_named(log: str, bridge: dict) -> None:
+    """The forged input of /fault_injector was dropped by origin at every reader, each named
+    once with its node and GID, and counted per publisher by the bridge."""
+    for topic in ("/joint_position_controller/commands", "/cp_walking/footstep_plan",
+                  "/sim/push"):
+        assert f"foreign publisher on {topic}: node '/fault_injector' (gid " in log, topic
+    # once per reader of the plan (estimator, CP controller, whole-body, bridge), not per message
+    assert log.count("foreign publisher on /cp_walking/footstep_plan: node '/fault_injector'") \
+        == 4, log.count("foreign publisher on /cp_walking/footstep_plan")
+    dropped = bridge["foreign"]
+    cmds = dropped["/joint_position_controller/commands"]
+    assert any(k.startswith("/fault_injector (") and n > 100 for k, n in cmds.items()), cmds
+    assert any(k.startswith("/fault_injector (") for k in dropped["/sim/push"]), dropped
+
+
+def _assert_sets_refused(rep: dict) -> None:
+    """Each parameter set of the injector's ``params`` was answered, refused with a reason."""
+    from fault_injector import REFUSED_SETS
+
+    sets = rep["param_sets"]
+    assert [tuple(r[:3]) for r in sets] == list(REFUSED_SETS), sets
+    for target, name, _value, ok, reason in sets:
+        assert ok is False and reason, (target, name, reason)
+        why = {"use_sim_time": "use_sim_time cannot change on a running node",
+               "t_ech": "out of range", "k_f": "out of range"}.get(name, "read-only")
+        assert why in reason, (target, name, reason)
+
+
 def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
                                                                 clean_short: dict) -> None:
-    """Wrong-length and NaN commands from a volatile publisher, a best-effort publisher, NaN
-    and future-stamped wrenches, a short JointState, every 20th tick: each is dropped and
-    named; the walk is the in-process walk to the bit, no tick is lost or waited for."""
-    rc, m, rep, log, domain = _launch(tmp_path, SHORT, "lockstep",
-                                      "commands,wrench,future,joint_states,qos")
+    """Every 20th tick, wrong-length and NaN commands from a volatile publisher the bridge
+    takes commands from (a named source), a best-effort publisher, NaN and future-stamped
+    wrenches, a short JointState, and a finite unlabelled command from the named source:
+    each is dropped and named. From a foreign node: every real command answered again +0.05
+    rad, labelled and unlabelled; forged plan revisions (1, 4294967295, 0) and ten 10,000-step
+    plans; 1e7 N and 50 N pushes; from the named source, pushes beyond the bounds. The walk
+    is the in-process walk to the bit, no tick is lost or waited for, the foreign node is
+    named."""
+    rc, m, rep, log, domain = _launch(
+        tmp_path, SHORT, "lockstep",
+        f"commands,wrench,future,joint_states,qos,trusted_unlabelled,big_push,params,{FORGED}",
+        trusted=True)
     assert rc == 0, log[-3000:]
     assert m["ros_domain_id"] == domain  # the caller's domain
     assert m["fell"] is False and rep["gt_fallen"] is False
@@ -104,19 +168,33 @@ def test_hostile_messages_leave_a_lockstep_walk_bit_identical(tmp_path: Path,
     assert m["missing_ticks"] == {"state": 0, "cp": 0, "com": 0, "gt": 0}
     bridge = m["sim_bridge"]
     assert bridge["timeouts"] == 0 and bridge["rejected"] > 0, bridge
-    for key in ("cp_error_mean_abs_x_mm", "cp_error_max_abs_y_mm", "zmp_in_support_fraction"):
+    # (the injector goes on after the bridge's statistics are written: at most its counts)
+    assert 0 < bridge["unlabelled"] <= rep["injected"]["trusted_unlabelled"], bridge
+    assert 2 <= bridge.get("pushes_rejected", 0) <= rep["injected"]["big_push"], bridge
+    assert "pushes_live" not in bridge, bridge
+    for key in EXACT:
         assert m[key] == clean_short[key], key
     assert rep["foreign_nonfinite_commands"] == 0  # the controllers never sent one
     assert "/left_foot_ft/wrench: left: non-finite value(s)" in log
     assert "message from the future dropped" in log  # the 100000-tick one
     assert "/joint_states: joint_states: " in log  # dropped, named
     assert "QoS incompatible on /joint_position_controller/commands" in log
-    assert "/fault_injector" in log
+    _assert_foreign_named(log, bridge)
+    _assert_sets_refused(rep)
+    # logged once per publisher (the run statistics line counts them: "): <reason>")
+    assert log.count("rejected: an unlabelled command (no 'tick=k' label) answers no "
+                     "lockstep tick") == 1
+    assert log.count("rejected: push beyond its bound (force)") == 1
+    assert log.count("rejected: push beyond its bound (duration)") == 1
 
 
 def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
+    """The hostile messages and the forged input of the lockstep test (without the best-effort
+    publisher and the unlabelled command of the named source, which real time applies as it
+    comes): the reports are the truth, and the forged input is dropped and named."""
     rc, m, rep, log, _ = _launch(tmp_path, SHORT, "realtime",
-                                 "commands,wrench,future,joint_states")
+                                 f"commands,wrench,future,joint_states,big_push,params,"
+                                 f"{FORGED}", trusted=True)
     # a fall is the ground truth's or the controller's (the run then ends before the truth's)
     assert m["fell"] == (rep["gt_fallen"] or m["fall_detection"] is not None), log[-3000:]
     assert rc == (1 if m["fell"] else 0), log[-3000:]
@@ -124,6 +202,27 @@ def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
         assert m["steps_completed"] == 2
     assert m["sim_bridge"]["rejected"] > 0
     assert set(m["missing_ticks"]) == {"state", "cp", "com", "gt"}  # counted, not an abort
+    _assert_foreign_named(log, m["sim_bridge"])
+    _assert_sets_refused(rep)
+    assert "pushes_live" not in m["sim_bridge"]
+
+
+def test_a_live_gain_set_during_a_lockstep_walk_changes_it_from_a_logged_tick(
+        tmp_path: Path, clean_short: dict) -> None:
+    """``t_ech`` set on the running cp_controller: successful, logged with the tick it takes
+    effect at, and the walk is no longer the clean one (it walks on)."""
+    from fault_injector import LIVE_SET, PLAN_TICK
+
+    rc, m, rep, log, _ = _launch(tmp_path, SHORT, "lockstep", "live_param")
+    assert rc == 0, log[-3000:]
+    assert rep["param_sets"] == [[*LIVE_SET, True, ""]], rep
+    target, name, value = LIVE_SET
+    applied = re.search(rf"\[{target}\]: tick (\d+): live parameter\(s\) applied: {name} = "
+                        rf"{value!r} \(was ", log)
+    assert applied is not None, log[-3000:]
+    assert PLAN_TICK <= int(applied.group(1)) < m["duration_s"] * 1e3  # set at tick 200 on
+    assert m["steps_completed"] == 2 and m["sim_bridge"]["timeouts"] == 0
+    assert m["cp_error_mean_abs_x_mm"] != clean_short["cp_error_mean_abs_x_mm"]
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
@@ -248,3 +347,116 @@ def test_bad_parameters_exit_2_before_any_process_starts(tmp_path: Path, change:
         assert out.returncode == 2, out.stderr[-2000:]
         assert phrase in out.stderr, out.stderr[-2000:]
         assert "started" not in out.stderr and "Traceback" not in out.stderr
+
+
+def test_two_launches_under_one_namespace_both_exit_3_naming_the_other(tmp_path: Path) -> None:
+    """Two `launch --namespace r1` in one domain, the second 0.5 s after the first (before the
+    first one's publishers exist, so the start-up check passes): each sees the other's nodes
+    under its namespace while it runs, stops with exit 3 naming them, and reports no walk of
+    the other's."""
+    plan_file = tmp_path / "plan.yaml"
+    save_plan(SHORT, plan_file)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    procs, logs = [], []
+    try:
+        for name in ("a", "b"):
+            logs.append(tmp_path / f"{name}.log")
+            procs.append(subprocess.Popen(
+                [*_cli(), "launch", "--plan", str(plan_file), "--mode", "lockstep",
+                 "--compose", "all", "--namespace", "r1", "--metrics",
+                 str(tmp_path / f"{name}.json")], env=env, stdout=subprocess.DEVNULL,
+                stderr=logs[-1].open("w"), start_new_session=True))
+            time.sleep(0.5)
+        codes = [p.wait(240) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+    texts = [log.read_text() for log in logs]
+    assert codes == [3, 3], [t[-2000:] for t in texts]
+    for name, text in zip(("a", "b"), texts, strict=True):
+        assert "another graph runs under namespace /r1 in ROS_DOMAIN_ID=" in text, text[-2000:]
+        # (the launchers, or the graphs' nodes: whichever discovery showed first)
+        assert re.search(r"another graph runs under namespace /r1 in ROS_DOMAIN_ID=\d+: "
+                         r"2 nodes named /r1/\w+", text), text[-2000:]
+        m = json.loads((tmp_path / f"{name}.json").read_text())
+        assert m["exit_reason"].startswith("another graph runs under namespace /r1"), m
+        assert m["fall_detected_by"] == [] and "the controller detected a fall" not in text
+
+
+def test_a_failed_recording_ends_with_its_reason_and_its_report_says_so(tmp_path: Path) -> None:
+    """`launch --record` whose bag cannot grow past 4 MB (RLIMIT_FSIZE on the launch and its
+    processes, as a full disk: the writes fail with EFBIG): exit 3, and the metrics'
+    exit_reason names the failed recording instead of saying the robot walked; `report` on
+    the partial bag says so first, in its metrics, and with exit 3 (unless
+    --allow-incomplete)."""
+    plan_file = tmp_path / "plan.yaml"
+    save_plan(SHORT, plan_file)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    metrics, log = tmp_path / "metrics.json", tmp_path / "launch.log"
+    cmd = " ".join([*_cli(), "launch", "--plan", str(plan_file), "--mode", "lockstep",
+                    "--compose", "all", "--record", str(tmp_path / "bag"), "--metrics",
+                    str(metrics)])
+    proc = subprocess.Popen(["bash", "-c", f"ulimit -f 4096; exec {cmd}"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
+                            start_new_session=True)
+    try:
+        rc = proc.wait(240)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    text = log.read_text()
+    m = json.loads(metrics.read_text())
+    assert rc == 3, text[-3000:]
+    assert m["exit_reason"].startswith("recording failed"), (m["exit_reason"], text[-2000:])
+    assert m["recording"]["error"], m["recording"]
+    # the report on what was recorded says in its first line that the run is not all there
+    out = tmp_path / "report.json"
+    rep = subprocess.run([*_cli(), "report", str(tmp_path / "bag"), "--metrics", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert rep.returncode == 3, rep.stdout + rep.stderr
+    assert rep.stdout.startswith("INCOMPLETE bag: the recording stops at tick "), rep.stdout
+    r = json.loads(out.read_text())
+    assert r["complete"] is False and r["ticks_expected"] == 3900, r
+    assert r["ticks_missing"] > 0 and r["messages_missing"]["gt"] > 0, r
+    allowed = subprocess.run([*_cli(), "report", str(tmp_path / "bag"), "--allow-incomplete"],
+                             capture_output=True, text=True, timeout=120)
+    assert allowed.returncode == 0, allowed.stdout + allowed.stderr  # (it walked so far)
+
+
+def test_a_stopped_node_is_named_by_the_launcher_in_real_time(tmp_path: Path) -> None:
+    """SIGSTOP of the estimator's process for 3 s during a real-time walk (one process per
+    node): the launcher names it as stalled (throttled) and the metrics list it; the exit
+    code is the ground truth's as ever."""
+    plan_file = tmp_path / "plan.yaml"
+    save_plan(SHORT, plan_file)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
+               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    log, metrics = tmp_path / "launch.log", tmp_path / "metrics.json"
+    proc = subprocess.Popen([*_cli(), "launch", "--plan", str(plan_file), "--mode", "realtime",
+                             "--compose", "none", "--metrics", str(metrics)], env=env,
+                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
+                            start_new_session=True)
+    try:
+        _wait_for(log, "graph connected; walking", proc)
+        pid = int(re.search(r"started state_estimator \(pid (\d+)\)", log.read_text())[1])
+        os.kill(pid, signal.SIGSTOP)
+        time.sleep(3.0)  # the fault's length, not an assertion
+        os.kill(pid, signal.SIGCONT)
+        rc = proc.wait(240)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    text = log.read_text()
+    m = json.loads(metrics.read_text())
+    assert "node 'state_estimator' has answered nothing since tick " in text, text[-3000:]
+    lines = [ln for ln in text.splitlines() if "has answered nothing" in ln]
+    assert all("'state_estimator'" in ln for ln in lines), lines  # the first silent one only
+    assert len(lines) <= 4 + 1, lines  # once a second at most over the 3 s
+    assert m["stalled_nodes"]["state_estimator"]["lag_ticks"] > 500, m["stalled_nodes"]
+    assert rc == (1 if m["fell"] else 0), text[-3000:]

@@ -17,13 +17,18 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.duration import Duration
 from rclpy.exceptions import (
     InvalidParameterTypeException,
@@ -39,10 +44,12 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cp_walking.core.errors import ParameterError
-from cp_walking.core.params import ParamSpec, check_bounds
+from cp_walking.core.params import ParamSpec, check_bounds, check_value
 from cp_walking.core.sensors import NS_PER_S, TICK_NS
 from cp_walking.ros.cdr import LabelledArrayEncoder, decode_f64_array
 from cp_walking.ros.errors import CdrError, LabelError, MessageError
+from cp_walking.ros.origin import RESOLVE_PERIOD_NS, Origin, OriginGuard, OriginPolicy
+from cp_walking.ros.rcl_take import raw_taker
 
 # --------------------------------------------------------------------------------------------
 # QoS. Everything in the loop is RELIABLE: a reliable publisher also matches best-effort
@@ -104,8 +111,9 @@ _TYPES: dict[str, tuple[Parameter.Type, str]] = {
 
 
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    # read-only unless live: a set on the running node is refused with rclpy's reason
     d = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind][0].value,
-                            description=spec.description)
+                            description=spec.description, read_only=not spec.live)
     lo, hi = spec.minimum, spec.maximum
     if spec.kind == "float" and (lo is not None or hi is not None):
         d.floating_point_range = [FloatingPointRange(
@@ -151,6 +159,8 @@ def declare_parameters(node: Node, specs: Sequence[Any]) -> dict[str, Any]:
             value = list(value)
         check_bounds(f"node '{name}': parameter '{spec.name}'", spec, value)
         out[spec.name] = value
+        if spec.live and isinstance(node, LoopNode):
+            node.live_specs[spec.name] = spec
     return out
 
 
@@ -169,6 +179,67 @@ class LoopNode(Node):
         super().__init__(node_name, **kwargs)
         self._stop = threading.Event()
         self.stop_guard = self.create_guard_condition(lambda: None)
+        #: the origin check of each guarded subscription (:meth:`guarded_subscription`);
+        #: LeanLoop takes their messages with the publisher GID
+        self.origin_guards: dict[Any, OriginGuard] = {}
+        #: the live parameters (:attr:`ParamSpec.live`, registered by declare_parameters):
+        #: the only ones a set on the running node may change
+        self.live_specs: dict[str, ParamSpec] = {}
+        #: live parameters set and checked, waiting for the node's next tick boundary
+        self.live_pending: dict[str, Any] = {}
+        # first of the on-set callbacks (rclpy inserts at the front): it refuses use_sim_time
+        # before rclpy's TimeSource would swap the clock and its /clock subscription
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Refuse every run-time set but of a live parameter with a valid value (checked by
+        :func:`~cp_walking.core.params.check_value` and :meth:`check_live`), which then waits
+        in :attr:`live_pending` for the node's next tick. A declaration passes. Never raises:
+        no parameter set kills a node."""
+        name = self.get_name()
+        try:
+            changes: dict[str, Any] = {}
+            for p in params:
+                if not self.has_parameter(p.name):
+                    continue  # a declaration (with the start-up overrides): declare_parameters
+                if p.name == "use_sim_time":
+                    return SetParametersResult(successful=False, reason=(
+                        f"node '{name}': use_sim_time cannot change on a running node (its "
+                        "clock and /clock subscription are fixed at start-up)"))
+                spec = self.live_specs.get(p.name)
+                if spec is None:
+                    return SetParametersResult(successful=False, reason=(
+                        f"node '{name}': parameter '{p.name}' is read-only at run time "
+                        "(restart the node to change it)"))
+                changes[p.name] = check_value(name, spec, p.value)
+            if changes:
+                self.check_live({**self.live_pending, **changes})
+                self.live_pending.update(changes)
+                self.get_logger().info(
+                    "live parameter(s) set: " + ", ".join(f"{k} = {v!r}" for k, v in
+                                                          changes.items())
+                    + "; applied at the next tick")
+            return SetParametersResult(successful=True)
+        except Exception as exc:  # noqa: BLE001  (a set must never kill the node)
+            return SetParametersResult(successful=False, reason=str(exc))
+
+    def check_live(self, changes: dict[str, Any]) -> None:
+        """Raise :class:`ParameterError` if ``changes`` (live parameters, each valid alone)
+        cannot be applied together (override: e.g. a dry run on the stage)."""
+
+    def guarded_subscription(self, msg_type: Any, topic: str,
+                             callback: Callable[[bytes, Origin], None], qos: QoSProfile,
+                             allowed: Sequence[str], what: str) -> Any:
+        """A serialized subscription whose messages reach ``callback(raw, origin)`` only from
+        the nodes ``allowed`` (names relative to this node's namespace, absolute ones, or
+        ``fnmatch`` patterns; :mod:`cp_walking.ros.origin`): the others are dropped unparsed,
+        counted and logged once per publisher. Served by :class:`LeanLoop` only."""
+        # rclpy would pass a message info as the second argument; LeanLoop passes the origin
+        sub = self.create_subscription(msg_type, topic, cast(Any, callback), qos, raw=True)
+        self.origin_guards[sub] = OriginGuard(
+            sub.topic_name, OriginPolicy.of(self.get_namespace(), allowed),
+            self.get_publishers_info_by_topic, self.get_logger().error, what)
+        return sub
 
     @property
     def stop_requested(self) -> bool:
@@ -317,11 +388,15 @@ class LeanLoop:
         # per subscription: NEWEST (conflate), ALL (a node that must see every message:
         # every queued one is dispatched, in order) or ONE (a plain loop: one per wake-up)
         # (a node's ``every_message`` subscriptions are never conflated: the plan revisions)
+        # a guarded subscription (an origin check) is taken with the publisher GID
         self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
                        (_NEWEST if getattr(n, "conflatable", True)
                         and s not in getattr(n, "every_message", ()) else _ALL)
-                       if self.conflate else _ONE)
+                       if self.conflate else _ONE, getattr(n, "origin_guards", {}).get(s))
                       for n in self.nodes for s in n.subscriptions]
+        self._guards = [g for *_, g in self._subs if g is not None]
+        if self._guards:
+            self._take_gid = raw_taker().take
         self._srvs = [s for n in self.nodes for s in n.services]
         self._next_service_poll = 0
         self._gcs = [n.stop_guard.handle for n in self.nodes]
@@ -342,11 +417,20 @@ class LeanLoop:
             ws.add_subscription(handle)
         for gc in self._gcs:
             ws.add_guard_condition(gc)
-        ws.wait(self.timeout_ns if timeout_ns is None else timeout_ns)
+        timeout = self.timeout_ns if timeout_ns is None else timeout_ns
+        waiting = [g for g in self._guards if g.pending]
+        if waiting:  # messages wait for their publisher's name: look again soon
+            timeout = min(timeout, RESOLVE_PERIOD_NS)
+        ws.wait(timeout)
         ready = ws.get_ready_entities("subscription")
         n = 0
-        for handle, pointer, msg_type, raw, callback, mode in self._subs:
+        if waiting:
+            n += self._release(waiting)
+        for handle, pointer, msg_type, raw, callback, mode, guard in self._subs:
             if pointer in ready:
+                if guard is not None:
+                    n += self._take_guarded(pointer, callback, mode, guard)
+                    continue
                 info = handle.take_message(msg_type, raw)
                 if mode is _NEWEST:
                     while info is not None and (newer := handle.take_message(msg_type, raw)):
@@ -369,6 +453,44 @@ class LeanLoop:
             self._next_qos_check = now + QOS_CHECK_NS // max(len(self._qos), 1)
             self._qos[self._qos_turn % len(self._qos)].check()
             self._qos_turn += 1
+        return n
+
+    def _take_guarded(self, pointer: int, callback: Callable[[bytes, Origin], None],
+                      mode: str, guard: OriginGuard) -> int:
+        """Take a guarded subscription's messages with their publisher GID; dispatch those
+        of allowed publishers (``mode`` as for the others, conflating among the allowed
+        ones only); count and drop the others unparsed; keep those of unknown publishers."""
+        take, verdicts = self._take_gid, guard.verdicts
+        newest: tuple[bytes, Origin] | None = None
+        n = 0
+        while (got := take(pointer)) is not None:
+            data, gid = got
+            # (while messages wait, judge: a publisher's newer message must not pass them)
+            origin = guard.judge(gid) if guard.pending else verdicts.get(gid) or guard.judge(gid)
+            if origin is None:
+                guard.defer(gid, data)
+            elif not origin.allowed:
+                guard.refuse(origin)
+            elif mode is _NEWEST:
+                newest = (data, origin)
+            else:
+                callback(data, origin)
+                n += 1
+                if mode is _ONE:
+                    break
+        if newest is not None:
+            callback(*newest)
+            n += 1
+        return n
+
+    def _release(self, guards: list[OriginGuard]) -> int:
+        """Dispatch the waiting messages whose publisher became known (in order)."""
+        now, n = time.monotonic_ns(), 0
+        callbacks = {g: cb for *_, cb, _mode, g in self._subs if g is not None}
+        for guard in guards:
+            for data, origin in guard.release(now):
+                callbacks[guard](data, origin)
+                n += 1
         return n
 
     def wait(self, timeout_ns: int) -> int:

@@ -54,7 +54,14 @@ from cp_walking.core.sensors import TICK_NS, stamp_to_seconds
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.names import normalize_namespace
-from sim_bridge.disturbance import Push, PushError, PushSchedule, resolve_pushes
+from cp_walking.ros.origin import qualified
+from sim_bridge.disturbance import (
+    Push,
+    PushError,
+    PushSchedule,
+    push_limit_problem,
+    resolve_pushes,
+)
 
 if TYPE_CHECKING:
     from rclpy.subscription import Subscription
@@ -85,9 +92,22 @@ VIEW_MODULE = "cp_walking.app.live_view_node"
 #: niceness of the live view's process (all its threads, DDS readers included): on a loaded
 #: machine it yields the CPU to the walk's nodes
 VIEW_NICE = 10
+#: the node whose rows the launcher takes on each observed topic (anyone else's are dropped)
+PRODUCERS = {"state": "state_estimator", "cp": "cp_controller",
+             "com": "zmp_admittance_controller", "gt": "sim_bridge"}
 #: the launcher's node: the sim bridge starts once it subscribes to the ground truth
 OBSERVER_NODE = "cp_walking_launcher"
 EXTRA_TIME = 0.5  # [s] after the plan's end, as run_walk
+#: [s] between two checks for another graph under the namespace (node names counted)
+GRAPH_CHECK_S = 0.25
+#: [s] least and most a launcher that found another graph stays visible for it
+#: (:meth:`_Observer.linger`; Fast DDS announces a participant every 3 s)
+OTHER_GRAPH_LINGER_MIN_S, OTHER_GRAPH_LINGER_S = 3.0, 6.0
+OTHER_GRAPH = "another graph runs under namespace"
+#: [ticks] a control node whose rows lag the ground truth by more is named as stalled (0.5 s
+#: of sim time: 125 control periods at 250 Hz; real time skips a few, not that many)
+STALL_LAG_TICKS = 500
+STALL_LOG_S = 1.0  # [s] between two log lines naming a stalled node
 #: control rate of a real-time launch whose params file keeps the default (1000 Hz) and no
 #: --control-rate is given: on 2 cores one process per node walks the paper plan in real time
 #: at 250 Hz in 6 of 6 runs with the bridge at 999.3-999.9 Hz, at 500 Hz in 3 of 6, at
@@ -191,6 +211,7 @@ class _Observer:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = LoopNode(OBSERVER_NODE, context=self.context, namespace=namespace)
+        self.domain_id = domain_id
         self.n = n
         self.rows = {"state": np.full((n, len(STATE_FIELDS)), np.nan),
                      "cp": np.full((n, len(CP_COMMAND_FIELDS)), np.nan),
@@ -210,11 +231,14 @@ class _Observer:
         self.last_tick = -1  # newest ground-truth tick
         self.last_row_ns = time.monotonic_ns()  # wall time of the newest row of any topic
         self.t_fall: float | None = None  # wall time a fall was first seen
+        #: the newest tick of each row topic, and the nodes found silent (:meth:`stalled_node`)
+        self.key_tick = {"state": -1, "cp": -1, "com": -1, "gt": -1}
+        self.stalled: dict[str, dict[str, int]] = {}
         self._foreign_topics = (GROUND_TRUTH, JOINT_COMMANDS)
 
         def sub(key: str, topic: str, layout: LabelledLayout | RecordCodec,
                 msg_type: type = Float64MultiArray) -> Subscription:
-            def cb(raw: bytes) -> None:  # serialized: keeps the observer off the hot path
+            def cb(raw: bytes, _origin: object) -> None:  # serialized: off the hot path
                 try:
                     a = layout.unpack_raw(raw, topic)
                 except MessageError as exc:
@@ -225,14 +249,21 @@ class _Observer:
                     self.rows[key][k] = a
                     self.count[key] += 1
                     self.last_row_ns = time.monotonic_ns()
+                    if k > self.key_tick[key]:
+                        self.key_tick[key] = k
                     if key == "gt":
                         self.last_tick = max(self.last_tick, k)
                         if a[GT["fallen"]] > 0.5 and (self.fallen_at is None
                                                    or k < self.fallen_at):
                             self.fallen_at = k
-            return self.node.create_subscription(msg_type, topic, cb, GRAPH_QOS, raw=True)
+            # only this graph's producer of the topic: a foreign one's rows are not ours
+            return self.node.guarded_subscription(msg_type, topic, cb, GRAPH_QOS,
+                                                  [PRODUCERS[key]], f"'{key}' row")
 
-        def on_fall(msg: String) -> None:  # "tick=<k>: <criterion>: ..."
+        def on_fall(raw: bytes, _origin: object) -> None:  # "tick=<k>: <criterion>: ..."
+            from rclpy.serialization import deserialize_message
+
+            msg = deserialize_message(raw, String)
             head, _, text = msg.data.partition(":")
             tick = m.label_tick([head]) if text else None
             if self.controller_fall is None:
@@ -244,7 +275,8 @@ class _Observer:
         self._subs = [sub("state", STATE, STATE_CODEC, CpState),
                       sub("cp", CP_COMMAND, CP_COMMAND_CODEC, CpCommand),
                       sub("com", COM_COMMAND, COM_COMMAND_LAYOUT)] if metrics else []
-        self.node.create_subscription(String, FALL, on_fall, LATCHED_QOS)
+        self.node.guarded_subscription(String, FALL, on_fall, LATCHED_QOS, ["cp_controller"],
+                                       "fall report")
         # The bridge starts stepping once the ground truth has its observers, so subscribe to
         # it only after the other three topics are matched: no tick is published before the
         # launcher listens (transient-local history alone proved racy under load).
@@ -260,6 +292,55 @@ class _Observer:
             self.lean.spin_once(20_000_000)
         return [f"{t}: {i.node_namespace.rstrip('/')}/{i.node_name}"
                 for t in self._foreign_topics for i in self.node.get_publishers_info_by_topic(t)]
+
+    def other_graph(self, names: Sequence[str]) -> str:
+        """Why another graph runs under this namespace and domain (two nodes of one of
+        ``names``, this graph's node names and the launcher's, or of the launcher), or ''.
+        Called all the time the graph runs, not only at the start: a second launch with the
+        same namespace, or a duplicate node name, is seen whenever it appears."""
+        ns = self.node.get_namespace()
+        counts: dict[str, int] = {}
+        for name, node_ns in self.node.get_node_names_and_namespaces():
+            if node_ns == ns and name in names:
+                counts[name] = counts.get(name, 0) + 1
+        twice = sorted(n for n, c in counts.items() if c > 1)
+        if not twice:
+            return ""
+        return (f"{OTHER_GRAPH} {ns} in ROS_DOMAIN_ID={self.domain_id}: "
+                + ", ".join(f"{counts[n]} nodes named {qualified(ns, n)}" for n in twice)
+                + " (a second launch with this namespace, or a duplicate node name): its "
+                "messages would mix with this graph's")
+
+    def stalled_node(self, lag: int = STALL_LAG_TICKS) -> tuple[str, int] | None:
+        """The first node of the control chain (estimator, CP controller, whole-body
+        controller) whose rows lag the ground truth by more than ``lag`` ticks, with its last
+        tick, or None; it is noted in :attr:`stalled` (the most ticks it lagged by)."""
+        gt = self.key_tick["gt"]
+        for key in ("state", "cp", "com"):
+            last = self.key_tick[key]
+            if last >= 0 and gt - last > lag:
+                node = PRODUCERS[key]
+                seen = self.stalled.setdefault(node, {"last_tick": last, "lag_ticks": 0})
+                seen["last_tick"], seen["lag_ticks"] = last, max(seen["lag_ticks"], gt - last)
+                return node, last
+        return None
+
+    def linger(self, names: Sequence[str], timeout_s: float = OTHER_GRAPH_LINGER_S,
+               least_s: float = OTHER_GRAPH_LINGER_MIN_S) -> None:
+        """Stay in the graph (this node alone, this graph's processes stopped) so that the
+        other graph sees this one too and stops, whichever of the two saw the other first:
+        at least ``least_s`` (a participant may take a discovery announcement period to be
+        seen), then while the other graph's nodes (``names`` but the launcher's) are still
+        there, at most ``timeout_s``."""
+        t0 = time.monotonic()
+        graph = set(names) - {OBSERVER_NODE}
+        ns = self.node.get_namespace()
+        while (elapsed := time.monotonic() - t0) < timeout_s:
+            if elapsed >= least_s and not any(
+                    node_ns == ns and name in graph
+                    for name, node_ns in self.node.get_node_names_and_namespaces()):
+                return  # the other graph stopped: it has seen this one
+            self.lean.spin_once(50_000_000)
 
     def connect(self) -> bool:
         """Subscribe to the ground truth once the other topics have publishers; True when done."""
@@ -353,7 +434,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                namespace: str = "/", view: bool = False, view_port: int = 8765,
                view_rate: float | None = None,
                control_rate: float | None = None,
-               pushes: Sequence[Push] = (), robot: str | None = None) -> LaunchResult:
+               pushes: Sequence[Push] = (), robot: str | None = None,
+               push_sources: Sequence[str] = ()) -> LaunchResult:
     """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage
     (a bad parameter, plan or domain: before any process starts), 3 a node died / the graph
     stalled, 130 interrupted; the metrics of what ran are written in every case that started
@@ -366,7 +448,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     also starts the live view (:mod:`cp_walking.app.live_view_node`: a Foxglove WebSocket
     server on ``view_port``, sending ``view_rate`` frames/s, default its parameter's).
     ``robot`` (a name or robot YAML path) is every node's ``robot`` parameter (None: the
-    params file's, the biped)."""
+    params file's, the biped). ``push_sources``: the nodes whose live pushes on ``sim/push``
+    the bridge takes (its ``accept_pushes_from``; none by default)."""
     def say(msg: str) -> None:
         if progress:
             print(f"[launch] {msg}", file=sys.stderr, flush=True)
@@ -423,6 +506,13 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
             from sim_bridge.physics import BipedSim
 
             PushSchedule(push_ticks).check_bodies(BipedSim(robot=robot))
+            bounds = params["sim_bridge"]
+            for tp in push_ticks:
+                limit = push_limit_problem(tp, TICK, bounds["max_push_force"],
+                                           bounds["max_push_duration"])
+                if limit is not None:
+                    raise PushError(f"push {tp.spec(TICK)!r}: {limit} (sim_bridge "
+                                    "parameters)")
     except (PushError, InputError) as exc:
         return LaunchResult(2, message=str(exc))
     zmp_model = params["zmp_admittance_controller"]["zmp_model"]
@@ -452,7 +542,9 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                        "stats_file": str(stats_file),
                        "observers": f"[{OBSERVER_NODE}]", "max_ticks": str(n),
                        **({"pushes": "[" + ",".join(f"'{p.spec(TICK)}'" for p in push_ticks)
-                           + "]"} if push_ticks else {})},
+                           + "]"} if push_ticks else {}),
+                       **({"accept_pushes_from": "[" + ",".join(f"'{n}'" for n in push_sources)
+                           + "]"} if push_sources else {})},
     }
     rec = None
     if record is not None:
@@ -522,6 +614,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     except RuntimeError as exc:  # the recorder did not start
         result.code, result.message = 3, str(exc)
     finally:
+        if result.message.startswith(OTHER_GRAPH):
+            obs.linger(_graph_names(layout))
         obs.close()
     wall = time.monotonic() - t_start
     after_fall = None if obs.t_fall is None else time.monotonic() - obs.t_fall
@@ -533,7 +627,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     m.update({"mode": mode, "compose": compose, "ros_domain_id": domain_id,
               "control_rate": params["state_estimator"]["control_rate"],
               "wall_time_s": wall, "wall_after_fall_s": after_fall, "cpu_percent": cpu,
-              "sim_bridge": stats,
+              "sim_bridge": stats, "stalled_nodes": obs.stalled,
               "real_time_factor": stats.get("real_time_factor", float("nan")),
               "exit_reason": result.message or ("fell" if m["fell"] else "walked")})
     if rec is not None:
@@ -548,6 +642,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         if (r["error"] or r["recorder_exit_code"]) and result.code in (0, 1):
             result.code = 3
             result.message = f"recording failed: {r['error'] or r['recorder_exit_code']}"
+            m["exit_reason"] = result.message  # the metrics agree with the exit code
             say(f"ERROR: {result.message}")
     say(f"done: {m['duration_s']:.2f} s simulated, fell={m['fell']}, steps "
         f"{m['steps_completed']}/{n_steps}, missing rows {m.get('missing_ticks')}, "
@@ -575,6 +670,11 @@ def _view_port_problem(port: int) -> str:
     return ""
 
 
+def _graph_names(layout: dict) -> list[str]:
+    """The node names of this graph and its launcher (:meth:`_Observer.other_graph`)."""
+    return [OBSERVER_NODE, *(nm for nodes in layout.values() for nm in nodes)]
+
+
 def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan,
            walk_start: float, n: int, stall_timeout: float, lockstep: bool,
            say: Callable[[str], None]) -> tuple[int, str, dict[str, float]]:
@@ -587,10 +687,18 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
     cpu0: dict[str, tuple[int, float]] = {}
     code, message = 0, ""
     t_end: float | None = None  # wall time the ground truth reached the end
+    names = _graph_names(layout)
+    next_graph_check = next_stall_log = 0.0
     while True:
         obs.connect()
         obs.lean.spin_once()
         now = time.monotonic()
+        if now >= next_graph_check:  # another graph under this namespace: never ours to report
+            next_graph_check = now + GRAPH_CHECK_S
+            other = obs.other_graph(names)
+            if other:
+                code, message = 3, other
+                break
         if obs.t_fall is None and (obs.fallen_at is not None
                                    or obs.controller_fall is not None):
             obs.t_fall = now
@@ -623,6 +731,10 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
             message = (f"graph stalled at tick {seen} ({obs.describe_gaps()})"
                        if seen >= 0 else "graph did not connect")
             break
+        if now >= next_stall_log and (stall := obs.stalled_node()) is not None:
+            next_stall_log = now + STALL_LOG_S
+            say(f"node '{stall[0]}' has answered nothing since tick {stall[1]} (the ground "
+                f"truth is at tick {obs.key_tick['gt']}): stalled")
         if now - last_progress > 0.5 and seen >= 0:
             say(f"sim t={seen * TICK:6.3f} s  step "
                 f"{schedule.steps_completed(seen * TICK - walk_start)} of {len(plan.steps)}  "
@@ -689,7 +801,9 @@ def cmd_launch(args: argparse.Namespace) -> int:
                      isolated=args.isolated_domain,
                      namespace=args.namespace,
                      view=args.view, view_port=args.view_port, view_rate=args.view_rate,
-                     control_rate=args.control_rate, pushes=pushes, robot=args.robot)
+                     control_rate=args.control_rate, pushes=pushes, robot=args.robot,
+                     push_sources=[n for n in (args.accept_pushes_from or "").split(",")
+                                   if n.strip()])
     if res.code == 2:
         print(f"cp-walking launch: {res.message}", file=sys.stderr)
     return res.code
@@ -741,4 +855,7 @@ def add_parser(sub: argparse._SubParsersAction, default_plan: str,
     from cp_walking.app.push_args import add_push_arguments
 
     add_push_arguments(p)
+    p.add_argument("--accept-pushes-from", metavar="NODE[,NODE]", help="nodes whose live "
+                   "pushes on sim/push the bridge takes (names in the namespace, fnmatch "
+                   "patterns: '_ros2cli_*' for ros2 topic pub); default none")
     p.set_defaults(func=cmd_launch)
