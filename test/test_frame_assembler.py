@@ -118,3 +118,40 @@ def test_a_stalled_sensor_then_resumed_keeps_the_current_tick(ticks: dict) -> No
     assert asm.put("imu", ticks[70]["imu"]) is None
     assert asm.put("left", ticks[70]["left"]) is None
     assert asm.put("right", ticks[70]["right"]) == 70
+
+
+def test_after_a_stall_longer_than_the_horizon_the_sensors_resynchronise() -> None:
+    """The node stalled (SIGSTOP) while the bridge went on: every sensor arrives more than
+    MAX_AHEAD_TICKS past the last complete tick. One topic that far ahead is dropped as from
+    the future; the whole set is the present, and ticks complete again within two ticks."""
+    sim = BipedSim()
+    sim.reset(np.array([0.0, 0.0, -0.4, 0.75, -0.35, 0.0] * 2))
+    msgs = M.SensorMessages(JOINT_NAMES)
+
+    def at(t: int) -> dict[str, bytes]:
+        msgs.fill(t, read_sensor_frame(sim, t * 1e-3), sim.joint_efforts())
+        return dict(zip(KINDS, (serialize_message(m) for m in (
+            msgs.joint_states, msgs.imu, msgs.wrench["left"], msgs.wrench["right"])),
+            strict=True))
+
+    asm = M.RawSensorFrameAssembler(JOINT_NAMES)
+    assert _feed(asm, at(5)) == 5
+    far = 5 + M.RawSensorFrameAssembler.MAX_AHEAD_TICKS + 500
+    with pytest.raises(M.MessageError, match="from the future"):
+        asm.put("left", at(far)["left"])  # one topic alone: dropped
+    done = [tick for t in range(far, far + 3) for tick in [_feed_lenient(asm, at(t))]
+            if tick is not None]
+    assert done and done[0] <= far + 1 and asm.last_tick == far + 2
+    assert asm.frame().t == pytest.approx((far + 2) * 1e-3)
+
+
+def _feed_lenient(asm: M.RawSensorFrameAssembler, msgs: dict[str, bytes]) -> int | None:
+    """:func:`_feed`, the messages dropped while resynchronising skipped."""
+    done = None
+    for kind in KINDS:
+        try:
+            r = asm.put(kind, msgs[kind])
+        except M.MessageError:
+            continue
+        done = r if r is not None else done
+    return done

@@ -430,7 +430,9 @@ class RawSensorFrameAssembler:
 
     * malformed, of the wrong size or joint names, or holding NaN/inf;
     * a stamp that is not a whole tick (a foreign publisher), or more than
-      :data:`MAX_AHEAD_TICKS` ahead of the last complete tick;
+      :data:`MAX_AHEAD_TICKS` ahead of the last complete tick, unless two other kinds came
+      within :data:`LEAD_TICKS` of it (then this node stalled and the sensors went on: it
+      resynchronises to them);
     * a second message of the same kind for the same tick: the first one is kept, unless it
       ran more than :data:`LEAD_TICKS` ahead of every other sensor when it came (a stamp from
       the future: the four real messages of a tick come together); such a tentative message
@@ -454,6 +456,8 @@ class RawSensorFrameAssembler:
         self.last_tick = -1  # newest complete tick
         self._partial: dict[int, dict[str, Any]] = {}
         self._newest = dict.fromkeys(self.KINDS, -1)  # newest filed tick per kind
+        #: per kind, the newest stamp dropped as more than MAX_AHEAD_TICKS ahead
+        self._beyond = dict.fromkeys(self.KINDS, -1)
         self._complete: dict[str, Any] = {}
         self._names: bytes | None = None
         self._order = np.arange(len(self.expected))
@@ -471,9 +475,16 @@ class RawSensorFrameAssembler:
         if tick <= self.last_tick:
             return None  # late (real time) or a repeat
         if self.last_tick >= 0 and tick > self.last_tick + self.MAX_AHEAD_TICKS:
-            raise MessageError(f"{kind}: stamp of tick {tick} is more than "
-                             f"{self.MAX_AHEAD_TICKS} ticks ahead of the last complete tick "
-                             f"{self.last_tick}: message from the future dropped")
+            # the whole sensor set that far ahead is this node having stalled (SIGSTOP, a
+            # long pause): it resynchronises once two other kinds came within LEAD_TICKS of
+            # this stamp; one topic's stamp from the future alone is dropped
+            self._beyond[kind] = tick
+            near = sum(1 for k in self.KINDS if k != kind and abs(
+                max(self._newest[k], self._beyond[k]) - tick) <= self.LEAD_TICKS)
+            if near < 2:
+                raise MessageError(f"{kind}: stamp of tick {tick} is more than "
+                                   f"{self.MAX_AHEAD_TICKS} ticks ahead of the last complete "
+                                   f"tick {self.last_tick}: message from the future dropped")
         others = max(t for k, t in self._newest.items() if k != kind)
         slot = self._partial.get(tick)
         if slot is not None and kind in slot:
