@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from cp_walking.app.launch.graph import process_command
+from cp_walking.app.launch.graph import process_command, stalled_in_chain
 from cp_walking.app.launch.processes import namespace_remaps
 from cp_walking.core.params import CONFIG_DIR, DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.ros import messages as m
@@ -63,6 +63,20 @@ def test_the_params_file_sections_match_in_any_namespace() -> None:
     data = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text())
     assert all(k == "/**" or k.startswith("/**/") for k in data), list(data)
     assert load_node_params("footstep_planner", FOOTSTEP_PLANNER_PARAMS)["publish_period"] == 1.0
+
+
+def test_the_stalled_node_is_the_one_whose_input_goes_on() -> None:
+    """A node is stalled when its rows lag its input's by more than the limit: the estimator
+    against the ground truth, each controller against the node before it. The run of the
+    fault test: the estimator stopped at tick 36, the CP controller's last row is 32 (the
+    chain runs 4 ticks behind at 250 Hz); at ground-truth tick 536 only the CP controller
+    lagged the ground truth by more than 500, yet the estimator is the one that stopped."""
+    assert stalled_in_chain(536, [36, 32, 28], 500) is None
+    assert stalled_in_chain(537, [36, 32, 28], 500) == (0, 501)
+    assert stalled_in_chain(3000, [2990, 1000, 996], 500) == (1, 1990)  # the CP controller
+    assert stalled_in_chain(3000, [2990, 2986, 100], 500) == (2, 2886)
+    assert stalled_in_chain(3000, [-1, 2000, 1996], 500) == (1, 1000)  # no state rows yet
+    assert stalled_in_chain(3000, [2999, 2995, 2991], 500) is None
 
 
 @pytest.mark.slow

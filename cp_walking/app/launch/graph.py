@@ -181,6 +181,27 @@ def _cpu_ticks(pid: int) -> int:
         return 0
 
 
+#: the row topics of the control chain, upstream first: estimator, CP controller, whole-body
+CHAIN = ("state", "cp", "com")
+
+
+def stalled_in_chain(gt: int, ticks: Sequence[int], lag: int) -> tuple[int, int] | None:
+    """The node of a chain that stalled: the first whose newest tick (``ticks``, upstream
+    first; -1 = none yet) lags its input's by more than ``lag`` ticks (the ground truth's
+    ``gt`` for the first node, else the nearest upstream node that has published), as
+    (index, ticks behind), or None. Measured against its input, not the ground truth: when a
+    node stops, the nodes downstream stop too, a few ticks behind it, and would cross a
+    threshold against the ground truth first."""
+    upstream = gt
+    for i, last in enumerate(ticks):
+        if last < 0:
+            continue
+        if upstream - last > lag:
+            return i, upstream - last
+        upstream = last
+    return None
+
+
 class _Observer:
     """rclpy side of the launcher: collects the four observed topics by tick (or only the
     ground truth, ``metrics=False``: progress and falls, no metrics, one delivery per tick),
@@ -312,18 +333,16 @@ class _Observer:
                 "messages would mix with this graph's")
 
     def stalled_node(self, lag: int = STALL_LAG_TICKS) -> tuple[str, int] | None:
-        """The first node of the control chain (estimator, CP controller, whole-body
-        controller) whose rows lag the ground truth by more than ``lag`` ticks, with its last
+        """The stalled node of the control chain (:func:`stalled_in_chain`) with its last
         tick, or None; it is noted in :attr:`stalled` (the most ticks it lagged by)."""
-        gt = self.key_tick["gt"]
-        for key in ("state", "cp", "com"):
-            last = self.key_tick[key]
-            if last >= 0 and gt - last > lag:
-                node = PRODUCERS[key]
-                seen = self.stalled.setdefault(node, {"last_tick": last, "lag_ticks": 0})
-                seen["last_tick"], seen["lag_ticks"] = last, max(seen["lag_ticks"], gt - last)
-                return node, last
-        return None
+        found = stalled_in_chain(self.key_tick["gt"], [self.key_tick[k] for k in CHAIN], lag)
+        if found is None:
+            return None
+        i, behind = found
+        node, last = PRODUCERS[CHAIN[i]], self.key_tick[CHAIN[i]]
+        seen = self.stalled.setdefault(node, {"last_tick": last, "lag_ticks": 0})
+        seen["last_tick"], seen["lag_ticks"] = last, max(seen["lag_ticks"], behind)
+        return node, last
 
     def linger(self, names: Sequence[str], timeout_s: float = OTHER_GRAPH_LINGER_S,
                least_s: float = OTHER_GRAPH_LINGER_MIN_S) -> None:
