@@ -16,6 +16,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator, Sequence
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import pytest
@@ -42,6 +44,27 @@ FALLING = dataclasses.replace(PAPER, t_final=0.5, steps=tuple(
 def _cli() -> list[str]:
     cli = Path(sys.executable).parent / "cp-walking"
     return [str(cli)] if cli.exists() else [sys.executable, "-m", "cp_walking.app.cli"]
+
+
+def _local_env(domain: int | None = None) -> dict[str, str]:
+    """The caller's environment in ``domain`` (default: a free one), discovery on this host."""
+    return dict(os.environ, ROS_DOMAIN_ID=str(free_domain() if domain is None else domain),
+                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+
+
+@contextmanager
+def _running(argv: Sequence[str], log: Path, env: dict[str, str] | None = None
+             ) -> Iterator[subprocess.Popen]:
+    """A launch process in its own session, its stderr to ``log``; SIGKILLed with its
+    process group when the block ends while it still runs."""
+    proc = subprocess.Popen(list(argv), env=env, stdout=subprocess.DEVNULL,
+                            stderr=log.open("w"), start_new_session=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
 
 
 def _wait_for(path: Path, text: str, proc: subprocess.Popen, timeout: float = 90.0) -> None:
@@ -83,24 +106,19 @@ def _launch(tmp: Path, plan, mode: str = "lockstep", faults: str = "",  # noqa: 
     plan_file = tmp / "plan.yaml"
     save_plan(plan, plan_file)
     domain = free_domain()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = _local_env(domain)
     log, metrics, report = tmp / "launch.log", tmp / "metrics.json", tmp / "report.json"
-    proc = subprocess.Popen([*_cli(), "launch", "--plan", str(plan_file), "--mode", mode,
-                             "--compose", "all", "--metrics", str(metrics), *extra], env=env,
-                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
-                            start_new_session=True)
     inj = None
     try:
-        _wait_for(log, "started container", proc)
-        inj = subprocess.Popen([sys.executable, str(INJECTOR), "--domain", str(domain),
-                                "--faults", faults, "--report", str(report),
-                                *(["--trusted", TRUSTED] if trusted else [])], env=env,
-                               stderr=subprocess.DEVNULL)
-        rc = proc.wait(240)
+        with _running([*_cli(), "launch", "--plan", str(plan_file), "--mode", mode, "--compose",
+                       "all", "--metrics", str(metrics), *extra], log, env) as proc:
+            _wait_for(log, "started container", proc)
+            inj = subprocess.Popen([sys.executable, str(INJECTOR), "--domain", str(domain),
+                                    "--faults", faults, "--report", str(report),
+                                    *(["--trusted", TRUSTED] if trusted else [])], env=env,
+                                   stderr=subprocess.DEVNULL)
+            rc = proc.wait(240)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
         if inj is not None:
             inj.send_signal(signal.SIGINT)
             inj.wait(20)
@@ -303,18 +321,11 @@ def test_ctrl_c_while_recording_keeps_the_bag_and_the_metrics(tmp_path: Path) ->
     from cp_walking.ros.bags.reader import open_bag
 
     bag, metrics, log = tmp_path / "bag", tmp_path / "m.json", tmp_path / "launch.log"
-    proc = subprocess.Popen([*_cli(), "launch", "--compose", "all", "--isolated-domain",
-                             "--record", str(bag), "--metrics", str(metrics)],
-                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
-                            start_new_session=True)
-    try:
+    with _running([*_cli(), "launch", "--compose", "all", "--isolated-domain", "--record",
+                   str(bag), "--metrics", str(metrics)], log) as proc:
         _wait_for(log, "step 0 of 4", proc)
         os.killpg(proc.pid, signal.SIGINT)
         rc = proc.wait(60)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     assert rc == 130, log.read_text()[-2000:]
     m = json.loads(metrics.read_text())
     assert m["exit_reason"] == "interrupted" and m["fell"] is False
@@ -356,24 +367,17 @@ def test_two_launches_under_one_namespace_both_exit_3_naming_the_other(tmp_path:
     the other's."""
     plan_file = tmp_path / "plan.yaml"
     save_plan(SHORT, plan_file)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env = _local_env()
     procs, logs = [], []
-    try:
+    with ExitStack() as running:
         for name in ("a", "b"):
             logs.append(tmp_path / f"{name}.log")
-            procs.append(subprocess.Popen(
+            procs.append(running.enter_context(_running(
                 [*_cli(), "launch", "--plan", str(plan_file), "--mode", "lockstep",
                  "--compose", "all", "--namespace", "r1", "--metrics",
-                 str(tmp_path / f"{name}.json")], env=env, stdout=subprocess.DEVNULL,
-                stderr=logs[-1].open("w"), start_new_session=True))
+                 str(tmp_path / f"{name}.json")], logs[-1], env)))
             time.sleep(0.5)
         codes = [p.wait(240) for p in procs]
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
     texts = [log.read_text() for log in logs]
     assert codes == [3, 3], [t[-2000:] for t in texts]
     for name, text in zip(("a", "b"), texts, strict=True):
@@ -394,21 +398,12 @@ def test_a_failed_recording_ends_with_its_reason_and_its_report_says_so(tmp_path
     --allow-incomplete)."""
     plan_file = tmp_path / "plan.yaml"
     save_plan(SHORT, plan_file)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     metrics, log = tmp_path / "metrics.json", tmp_path / "launch.log"
     cmd = " ".join([*_cli(), "launch", "--plan", str(plan_file), "--mode", "lockstep",
                     "--compose", "all", "--record", str(tmp_path / "bag"), "--metrics",
                     str(metrics)])
-    proc = subprocess.Popen(["bash", "-c", f"ulimit -f 4096; exec {cmd}"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
-                            start_new_session=True)
-    try:
+    with _running(["bash", "-c", f"ulimit -f 4096; exec {cmd}"], log, _local_env()) as proc:
         rc = proc.wait(240)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     text = log.read_text()
     m = json.loads(metrics.read_text())
     assert rc == 3, text[-3000:]
@@ -434,24 +429,15 @@ def test_a_stopped_node_is_named_by_the_launcher_in_real_time(tmp_path: Path) ->
     code is the ground truth's as ever."""
     plan_file = tmp_path / "plan.yaml"
     save_plan(SHORT, plan_file)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(free_domain()),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     log, metrics = tmp_path / "launch.log", tmp_path / "metrics.json"
-    proc = subprocess.Popen([*_cli(), "launch", "--plan", str(plan_file), "--mode", "realtime",
-                             "--compose", "none", "--metrics", str(metrics)], env=env,
-                            stdout=subprocess.DEVNULL, stderr=log.open("w"),
-                            start_new_session=True)
-    try:
+    with _running([*_cli(), "launch", "--plan", str(plan_file), "--mode", "realtime",
+                   "--compose", "none", "--metrics", str(metrics)], log, _local_env()) as proc:
         _wait_for(log, "graph connected; walking", proc)
         pid = int(re.search(r"started state_estimator \(pid (\d+)\)", log.read_text())[1])
         os.kill(pid, signal.SIGSTOP)
         time.sleep(3.0)  # the fault's length, not an assertion
         os.kill(pid, signal.SIGCONT)
         rc = proc.wait(240)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     text = log.read_text()
     m = json.loads(metrics.read_text())
     assert "node 'state_estimator' has answered nothing since tick " in text, text[-3000:]
