@@ -69,6 +69,7 @@ from cp_walking.ros.ros_common import (
     ns_to_time,
     run_node,
 )
+from sim_bridge.chain_watch import ChainWatch
 from sim_bridge.command_extrapolation import CommandHistory
 from sim_bridge.config import LOCKSTEP, REALTIME, SIM_BRIDGE_PARAMS
 from sim_bridge.disturbance import (
@@ -455,6 +456,8 @@ class SimBridgeNode(GraphNode):
         catch_up = int(self.params["catch_up"] * 1e9)
         self.stats["resyncs"] = 0
         starts = self._starts = np.zeros(1 << 20, dtype=np.int64)
+        chain = self.chain_watch = ChainWatch(self)
+        lean.rebuild()
         t_next = time.monotonic_ns()
         while not self.stop_requested and self.context.ok():
             if self.k < len(starts):
@@ -475,6 +478,11 @@ class SimBridgeNode(GraphNode):
                     f"no joint command since tick {self._last_answer_k} ({SILENCE_TICKS} "
                     f"ticks): {'extrapolating, then ' if self.commands.max_ticks else ''}"
                     "holding the last one")
+            if self._silent_since is not None and (
+                    stall := chain.check(self.k, self._last_cmd_tick)) is not None:
+                self.get_logger().error(
+                    f"node '{stall[0]}' has answered nothing since tick {stall[1]} ({stall[2]} "
+                    f"ticks behind its input; the bridge is at tick {self.k}): stalled")
             self._step()
             if 0 < self.params["max_ticks"] <= self.k:
                 return
@@ -497,6 +505,9 @@ class SimBridgeNode(GraphNode):
         #: messages the origin checks and bounds dropped, per input and publisher
         s["foreign"] = {g.topic: g.summary() for g in self.origin_guards.values()
                         if g.summary()}
+        chain = getattr(self, "chain_watch", None)  # real time: the nodes found stalled
+        if chain is not None and chain.watch.stalled:
+            s["stalled_nodes"] = chain.watch.stalled
         s["latency_median_ms"] = float(np.median(lat)) if lat.size else None
         s["latency_p99_ms"] = float(np.percentile(lat, 99)) if lat.size else None
         starts = getattr(self, "_starts", None)

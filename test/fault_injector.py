@@ -115,9 +115,16 @@ class Injector(LoopNode):
         # the controller's own commands only (the guard drops ours and any other)
         self.guarded_subscription(Float64MultiArray, M.JOINT_COMMANDS, self._on_cmd, VOLATILE,
                                   ["zmp_admittance_controller"], "joint command")
-        self._last = -1
+        self._last = self._last_answered = -1
         self._planned = False
         self._setter: threading.Thread | None = None
+        self._sets_due = threading.Event()
+        sets = (REFUSED_SETS if "params" in faults else ()) \
+            + ((LIVE_SET,) if "live_param" in faults else ())
+        if sets:  # a service client needs an executor: its own node and thread
+            self._setter = threading.Thread(target=self._set_parameters, args=(sets,),
+                                            daemon=True)
+            self._setter.start()
 
     def _on_gt(self, raw: bytes) -> None:
         _, data = decode_f64_array(raw)
@@ -131,8 +138,11 @@ class Injector(LoopNode):
             self.report["foreign_nonfinite_commands"] += 1
             return
         tick = M.label_tick(labels)
-        if tick is None or tick % self.every:
-            return  # (every tick would starve this 2-core machine: the graph, not the checks)
+        # the first command seen of each window of `every` ticks (every tick would starve this
+        # 2-core machine: the graph, not the checks; a starved injector still answers some)
+        if tick is None or tick // self.every <= self._last_answered // self.every:
+            return
+        self._last_answered = tick
         forged = [float(v) + 0.05 for v in data]
         inj = self.report["injected"]
         if "labelled" in self.faults and tick is not None:
@@ -155,9 +165,18 @@ class Injector(LoopNode):
         ex.add_node(node)
         out = self.report.setdefault("param_sets", [])
         try:
+            # the services are discovered from the start (a real-time walk does not wait for
+            # this injector), the sets sent once the clock passed PLAN_TICK
+            clients = {}
+            for target in dict.fromkeys(t for t, _, _ in sets):
+                clients[target] = AsyncParameterClient(node, target)
+                clients[target].wait_for_services(timeout_sec=30.0)
+            while not self._sets_due.wait(0.05):
+                if self.stop_requested:  # the walk ended before PLAN_TICK
+                    return
             for target, name, value in sets:
-                client = AsyncParameterClient(node, target)
-                if not client.wait_for_services(timeout_sec=30.0):
+                client = clients[target]
+                if not client.services_are_ready():
                     out.append([target, name, value, None, "no parameter service"])
                     continue
                 future = client.set_parameters([Parameter(name, value=value)])
@@ -214,23 +233,20 @@ class Injector(LoopNode):
 
     def _on_clock(self, msg: Clock) -> None:
         tick = (msg.clock.sec * 1_000_000_000 + msg.clock.nanosec) // TICK_NS
-        if tick <= self._last or tick % self.every:
+        # the first (newest: the loop conflates) tick seen of each window of `every` ticks
+        if tick // self.every <= self._last // self.every:
             return
+        pushing = tick // PUSH_EVERY > max(self._last, 0) // PUSH_EVERY
         self._last = tick
         inj = self.report["injected"]
         if tick >= PLAN_TICK and not self._planned:
             self._planned = True
             self._forge_plans()
-            sets = (REFUSED_SETS if "params" in self.faults else ()) \
-                + ((LIVE_SET,) if "live_param" in self.faults else ())
             for fault, n in (("params", len(REFUSED_SETS)), ("live_param", 1)):
                 if fault in self.faults:
                     inj[fault] += n
-            if sets:  # a service client needs an executor: its own node and thread
-                self._setter = threading.Thread(target=self._set_parameters, args=(sets,),
-                                                daemon=True)
-                self._setter.start()
-        if tick % PUSH_EVERY == 0 and tick > 0:
+            self._sets_due.set()
+        if pushing:  # the first tick seen of each PUSH_EVERY window but the first
             if "push" in self.faults:
                 self._push(self.push_pub, 1e7, "pelvis:0.1")
                 self._push(self.push_pub, 50.0, "pelvis:0.1")
@@ -286,12 +302,14 @@ def main() -> int:
     rclpy.init(domain_id=args.domain)
     trusted = LoopNode(args.trusted) if args.trusted else None
     node = Injector(faults, args.every, trusted)
-    loop = LeanLoop([node, *([trusted] if trusted else [])], timeout_sec=0.05)
+    # conflated: a starved injector acts on the newest tick, not on a backlog of old ones
+    loop = LeanLoop([node, *([trusted] if trusted else [])], timeout_sec=0.05, conflate=True)
     try:
         while not stop and rclpy.ok():
             loop.spin_once()
     finally:
         if node._setter is not None:
+            node.request_stop()
             node._setter.join(timeout=10.0)
         Path(args.report).write_text(json.dumps(node.report, indent=1) + "\n")
         node.destroy_node()

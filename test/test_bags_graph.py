@@ -48,7 +48,8 @@ def test_recorded_count_equals_published_count(recorded: tuple[Path, dict]) -> N
         assert c["published"] == c["recorded"], topic
         # /clock runs at the bridge's clock_rate (may be below 1 kHz), the plan is latched
         low = topic.endswith("footstep_plan") or topic == "/clock"
-        if topic.endswith("sim/push_applied"):  # only while a push acts: none here
+        if topic.endswith(("sim/push_applied", "live_parameters")):  # none here: no push,
+            # no live parameter set
             assert c["published"] == 0, topic
             continue
         assert c["published"] >= (1 if low else n), topic
@@ -116,6 +117,8 @@ def test_report_metrics_equal_the_live_run(recorded: tuple[Path, dict], tmp_path
     assert run.n == int(round(DURATION * 1000))
     diff = [k for k in METRIC_KEYS if not _same(metrics[k], live[k])]
     assert not diff, {k: (metrics[k], live[k]) for k in diff}
+    # nobody retuned it, no node stalled (live sets: test_faults' live-gain test)
+    assert metrics["live_parameter_sets"] == [] and metrics["stalled_nodes"] == {}
     out, plot = tmp_path / "m.json", tmp_path / "r.png"
     assert cli_main(["report", str(bag), "--metrics", str(out), "--plot", str(plot)]) == 0
     for p in (plot, tmp_path / "r_zmp.png", tmp_path / "r_top.png"):

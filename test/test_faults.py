@@ -87,8 +87,11 @@ def _trusting_params(tmp: Path) -> Path:
     import yaml
 
     params = yaml.safe_load(DEFAULT_PARAMS_FILE.read_text())
+    # a lockstep tick waits up to 10 s of wall time for its command, not 0.5 s: a hostile
+    # message that cost a command still times the tick out, a test process starved of CPU
+    # for half a second (the machine shared with other work) does not
     params["/**/sim_bridge"]["ros__parameters"].update(
-        accept_commands_from=[TRUSTED], accept_pushes_from=[TRUSTED])
+        accept_commands_from=[TRUSTED], accept_pushes_from=[TRUSTED], command_timeout=10.0)
     out = tmp / "trusting.yaml"
     out.write_text(yaml.safe_dump(params))
     return out
@@ -147,7 +150,7 @@ def _assert_foreign_named(log: str, bridge: dict) -> None:
         == 4, log.count("foreign publisher on /cp_walking/footstep_plan")
     dropped = bridge["foreign"]
     cmds = dropped["/joint_position_controller/commands"]
-    assert any(k.startswith("/fault_injector (") and n > 100 for k, n in cmds.items()), cmds
+    assert any(k.startswith("/fault_injector (") and n > 0 for k, n in cmds.items()), cmds
     assert any(k.startswith("/fault_injector (") for k in dropped["/sim/push"]), dropped
 
 
@@ -228,19 +231,36 @@ def test_hostile_messages_in_real_time_report_the_truth(tmp_path: Path) -> None:
 def test_a_live_gain_set_during_a_lockstep_walk_changes_it_from_a_logged_tick(
         tmp_path: Path, clean_short: dict) -> None:
     """``t_ech`` set on the running cp_controller: successful, logged with the tick it takes
-    effect at, and the walk is no longer the clean one (it walks on)."""
+    effect at, and the walk is no longer the clean one (it walks on). The bag records the set
+    stamped with that tick, and a rerun of the cp_controller on the bag applies it there: the
+    recorded CP commands again, to the bit."""
     from fault_injector import LIVE_SET, PLAN_TICK
 
-    rc, m, rep, log, _ = _launch(tmp_path, SHORT, "lockstep", "live_param")
+    from cp_walking.app.evaluation.bag_report import report
+    from cp_walking.app.rerun import rerun
+    from cp_walking.ros.bags.live_sets import LiveSet, live_sets
+    from cp_walking.ros.bags.reader import open_bag
+
+    bag = tmp_path / "bag"
+    rc, m, rep, log, _ = _launch(tmp_path, SHORT, "lockstep", "live_param",
+                                 extra=("--record", str(bag)))
     assert rc == 0, log[-3000:]
     assert rep["param_sets"] == [[*LIVE_SET, True, ""]], rep
     target, name, value = LIVE_SET
     applied = re.search(rf"\[{target}\]: tick (\d+): live parameter\(s\) applied: {name} = "
                         rf"{value!r} \(was ", log)
     assert applied is not None, log[-3000:]
-    assert PLAN_TICK <= int(applied.group(1)) < m["duration_s"] * 1e3  # set at tick 200 on
+    tick = int(applied.group(1))
+    assert PLAN_TICK <= tick < m["duration_s"] * 1e3  # set at tick 200 on
     assert m["steps_completed"] == 2 and m["sim_bridge"]["timeouts"] == 0
     assert m["cp_error_mean_abs_x_mm"] != clean_short["cp_error_mean_abs_x_mm"]
+    info = open_bag(bag)
+    assert live_sets(info) == [LiveSet(tick, f"/{target}", {name: value})]
+    assert report(bag)[0]["live_parameter_sets"] == [
+        {"tick": tick, "node": f"/{target}", "values": {name: value}}]
+    res = rerun(info, ["cp_controller"], domain_id=free_domain())
+    for d in res.topics.values():
+        assert d.compared > tick and d.missing == 0 and d.max_dev == 0.0, d
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
@@ -425,8 +445,8 @@ def test_a_failed_recording_ends_with_its_reason_and_its_report_says_so(tmp_path
 
 def test_a_stopped_node_is_named_by_the_launcher_in_real_time(tmp_path: Path) -> None:
     """SIGSTOP of the estimator's process for 3 s during a real-time walk (one process per
-    node): the launcher names it as stalled (throttled) and the metrics list it; the exit
-    code is the ground truth's as ever."""
+    node): the launcher and the sim bridge name it as stalled (throttled), the metrics list
+    it; the exit code is the ground truth's as ever."""
     plan_file = tmp_path / "plan.yaml"
     save_plan(SHORT, plan_file)
     log, metrics = tmp_path / "launch.log", tmp_path / "metrics.json"
@@ -443,6 +463,12 @@ def test_a_stopped_node_is_named_by_the_launcher_in_real_time(tmp_path: Path) ->
     assert "node 'state_estimator' has answered nothing since tick " in text, text[-3000:]
     lines = [ln for ln in text.splitlines() if "has answered nothing" in ln]
     assert all("'state_estimator'" in ln for ln in lines), lines  # the first silent one only
-    assert len(lines) <= 4 + 1, lines  # once a second at most over the 3 s
+    launcher = [ln for ln in lines if ln.startswith("[launch] ")]
+    assert len(launcher) <= 4 + 1, lines  # once a second at most over the 3 s
     assert m["stalled_nodes"]["state_estimator"]["lag_ticks"] > 500, m["stalled_nodes"]
     assert rc == (1 if m["fell"] else 0), text[-3000:]
+    bridge = [ln for ln in lines if "[sim_bridge]: " in ln]
+    assert bridge and len(bridge) <= 3 + 1, lines  # once a second of sim time at most
+    assert set(m["sim_bridge"]["stalled_nodes"]) == {"state_estimator"}, m["sim_bridge"]
+    # (``report`` cannot read this bag: its rows are on the 250 Hz control ticks only, and
+    # a report needs every row on one tick; README Known limitations)

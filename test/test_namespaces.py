@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 import yaml
 
-from cp_walking.app.launch.graph import process_command, stalled_in_chain
+from cp_walking.app.launch.graph import process_command
 from cp_walking.app.launch.processes import namespace_remaps
 from cp_walking.core.params import CONFIG_DIR, DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.ros import messages as m
 from cp_walking.ros.bags.topics import graph_topics
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.node_params import FOOTSTEP_PLANNER_PARAMS
+from cp_walking.ros.stall import stalled_in_chain, stalls_in_run
 
 PAPER = CONFIG_DIR / "paper_plan.yaml"
 
@@ -131,3 +132,21 @@ def test_a_namespaced_recording_is_reported_and_rerun_in_its_namespace(tmp_path:
     out = rerun(info, ["cp_controller"])
     dev = out.topics["/r1/cp_walking/cp_command"]
     assert dev.compared == 1000 and dev.max_dev == 0.0 and dev.missing == 0
+
+
+def test_a_recorded_run_names_the_node_that_stalled_not_the_ones_after_it() -> None:
+    gt = list(range(4000))
+    every4 = list(range(0, 4000, 4))
+    gap = [k for k in range(0, 5000, 4) if not 1204 < k < 4200]  # stopped at 1204, resumed
+    assert stalls_in_run({"gt": gt, "state": every4, "cp": every4, "com": every4}) == {}
+    # the estimator stopped and resumed: it is named, the two controllers behind it are not
+    got = stalls_in_run({"gt": gt + list(range(4000, 5000)), "state": gap, "cp": gap,
+                         "com": gap})
+    assert got == {"state_estimator": {"last_tick": 1204, "lag_ticks": 4199 - 1204}}
+    # the CP controller stopped for good (the run ended at a fall): named, to the end
+    cut = [k for k in every4 if k <= 2000]
+    assert stalls_in_run({"gt": gt, "state": every4, "cp": cut, "com": cut}) == {
+        "cp_controller": {"last_tick": 2000, "lag_ticks": 3996 - 2000}}
+    # a gap of at most the lag is no stall
+    short = [k for k in every4 if not 1000 < k < 1500]
+    assert stalls_in_run({"gt": gt, "state": short, "cp": short, "com": short}) == {}

@@ -106,6 +106,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     for w in info.warnings:
         print(f"cp-walking report: warning: {w}", file=sys.stderr)
     print(f"bag: {info.folder} ({sum(info.counts.values())} messages, {run.n} ticks)")
+    for node, st in metrics["stalled_nodes"].items():
+        print(f"STALLED: node '{node}' answered nothing after tick {st['last_tick']} while "
+              f"its input went on {st['lag_ticks']} ticks")
+    for ls in metrics["live_parameter_sets"]:
+        print(f"live parameter set from tick {ls['tick']}: {ls['node']} " + ", ".join(
+            f"{k} = {v!r}" for k, v in ls["values"].items()))
     print_table([metrics])
     if args.metrics:
         Path(args.metrics).write_text(json.dumps(metrics, indent=2) + "\n")

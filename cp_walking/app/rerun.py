@@ -6,7 +6,9 @@ recorded plan and, tick by tick, only the recorded *inputs* of the node set (inp
 of the set produces for another are left to it), waits for the set's outputs of that tick,
 and compares each output with the recorded one: max |rerun - recorded| over all values and
 ticks, per topic. In lockstep the graph is deterministic, so unchanged code reproduces the
-recorded outputs exactly (deviation 0).
+recorded outputs exactly (deviation 0). Live parameter sets recorded on
+``cp_walking/live_parameters`` are set on the rerun nodes before the tick they acted from, so a
+walk retuned while it ran reruns exactly too.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 
 from cp_walking.core.errors import ParameterError
 from cp_walking.ros import messages as m
+from cp_walking.ros.bags.live_sets import LiveSet, live_sets
 from cp_walking.ros.bags.reader import (
     BagError,
     BagInfo,
@@ -171,6 +174,12 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
         if raw.topic in inputs:
             feed.setdefault(k, []).append(raw)
     assert plan_raw is not None
+    # the recorded live sets of the rerun nodes, by the tick they acted from
+    fqns = {m.resolve(n, ns) for n in nodes}
+    live: dict[int, list[LiveSet]] = {}
+    for ls in live_sets(info):
+        if ls.node in fqns:
+            live.setdefault(ls.tick, []).append(ls)
     ticks = sorted(k for k, msgs in feed.items() if {r.topic for r in msgs} >= set(inputs))
     tmp = Path(tempfile.mkdtemp(prefix="cp_walking_rerun_"))
     if params_file is None:
@@ -229,6 +238,10 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
                 _check(group, end, "the rerun nodes did not connect")
                 time.sleep(0.02)
             for k in ticks:
+                # the live sets recorded from this tick (or a tick not fed) on, before its input
+                for at in sorted(at for at in live if at <= k):
+                    for ls in live.pop(at):
+                        set_live(ctx, ls.node, ls.values, tick_timeout)
                 for raw in feed[k]:
                     pubs[raw.topic].publish(raw.data)
                 for raw in revisions.get(k, ()):
@@ -258,6 +271,37 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
         dev.missing = sum(1 for k in recorded[t] if k not in got[t] and k in set(ticks))
         result.topics[t] = dev
     return result
+
+
+def set_live(ctx: object, node: str, values: dict[str, object], timeout: float) -> None:
+    """Set the live parameters ``values`` on the running node ``node`` (SetParameters, as
+    ``ros2 param set``) and wait for the answer: it then waits in the node's live_pending for
+    the next tick fed. RuntimeError if the node refuses or does not answer."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    setter = Node("cp_walking_rerun_params", context=ctx)  # type: ignore[arg-type]
+    ex = SingleThreadedExecutor(context=ctx)  # type: ignore[arg-type]
+    ex.add_node(setter)
+    try:
+        client = AsyncParameterClient(setter, node)
+        if not client.wait_for_services(timeout_sec=timeout):
+            raise RuntimeError(f"node '{node}': no parameter service for the recorded live "
+                               f"set {values}")
+        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        ex.spin_until_future_complete(future, timeout_sec=timeout)
+        res = future.result()
+        if res is None:
+            raise RuntimeError(f"node '{node}': no answer to the recorded live set {values}")
+        refused = [r.reason for r in res.results if not r.successful]
+        if refused:
+            raise RuntimeError(f"node '{node}' refused the recorded live set {values}: "
+                               f"{refused[0]}")
+    finally:
+        ex.shutdown()
+        setter.destroy_node()
 
 
 def _check(group: object, deadline: float, what: str) -> None:

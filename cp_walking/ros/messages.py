@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import ParameterEvent
+from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
@@ -56,6 +58,7 @@ from cp_walking.ros.names import GROUND_TRUTH as GROUND_TRUTH
 from cp_walking.ros.names import IMU as IMU
 from cp_walking.ros.names import JOINT_COMMANDS as JOINT_COMMANDS
 from cp_walking.ros.names import JOINT_STATES as JOINT_STATES
+from cp_walking.ros.names import LIVE_PARAMETERS as LIVE_PARAMETERS
 from cp_walking.ros.names import PUSH as PUSH
 from cp_walking.ros.names import PUSH_APPLIED as PUSH_APPLIED
 from cp_walking.ros.names import STATE as STATE
@@ -627,3 +630,24 @@ def label_tick(labels: Sequence[str]) -> int | None:
         return int(labels[0][5:])
     except ValueError:
         return None
+
+
+# --- live parameter sets ----------------------------------------------------------------------
+def live_parameters_msg(node: str, tick: int, changes: Mapping[str, Any]) -> Any:
+    """The :data:`LIVE_PARAMETERS` event of a live set applied by ``node`` (fully qualified
+    name) from ``tick`` on: a ParameterEvent stamped with the tick, its values as
+    ``changed_parameters``."""
+    return ParameterEvent(stamp=ns_to_time(tick * TICK_NS), node=node, changed_parameters=[
+        Parameter(k, value=v).to_parameter_msg() for k, v in changes.items()])
+
+
+def live_parameters_of(msg: Any) -> tuple[int, str, dict[str, Any]]:
+    """(tick, node, values) of a :data:`LIVE_PARAMETERS` event (:func:`live_parameters_msg`);
+    MessageError naming the node if its stamp is not a whole tick."""
+    ns = time_to_ns(msg.stamp)
+    tick, rem = divmod(ns, TICK_NS)
+    if rem:
+        raise MessageError(f"{LIVE_PARAMETERS} from '{msg.node}': stamp {ns} ns is not a "
+                           f"whole tick of {TICK_NS} ns")
+    return tick, msg.node, {p.name: parameter_value_to_python(p.value)
+                            for p in msg.changed_parameters}

@@ -32,6 +32,11 @@ PUSH_APPLIED = "sim/push_applied"
 #: the CP controller's fall detection (std_msgs/String "tick=<k>: <criterion>: ...", latched,
 #: once)
 FALL = "cp_walking/fall"
+#: the live parameter sets as the nodes apply them (rcl_interfaces/ParameterEvent: stamp = the
+#: tick from which the values act, node = the node's fully qualified name, changed_parameters =
+#: the values; one per applied set, by cp_controller and zmp_admittance_controller; recorded,
+#: so that ``replay --rerun`` applies them at the same ticks)
+LIVE_PARAMETERS = "cp_walking/live_parameters"
 #: the node of a graph that publishes each of its topics (the origin checks take a control
 #: input only from it); the plan's revision 0 is the footstep planner's, revisions > 0 the
 #: cp_controller's (:data:`PLAN_REVISION_PUBLISHER`); sim/push has none of its own
@@ -45,7 +50,7 @@ PUBLISHER = {CLOCK: "sim_bridge", JOINT_STATES: "sim_bridge", IMU: "sim_bridge",
 PLAN_REVISION_PUBLISHER = "cp_controller"
 #: every topic of the graph, node-relative (CLOCK absolute)
 ALL_TOPICS = (CLOCK, JOINT_STATES, IMU, *WRENCH.values(), JOINT_COMMANDS, FOOTSTEP_PLAN, STATE,
-              CP_COMMAND, COM_COMMAND, GROUND_TRUTH, FALL, PUSH, PUSH_APPLIED)
+              CP_COMMAND, COM_COMMAND, GROUND_TRUTH, FALL, PUSH, PUSH_APPLIED, LIVE_PARAMETERS)
 
 
 def normalize_namespace(namespace: str) -> str:

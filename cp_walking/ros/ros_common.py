@@ -388,12 +388,14 @@ class LeanLoop:
         # per subscription: NEWEST (conflate), ALL (a node that must see every message:
         # every queued one is dispatched, in order) or ONE (a plain loop: one per wake-up)
         # (a node's ``every_message`` subscriptions are never conflated: the plan revisions)
-        # a guarded subscription (an origin check) is taken with the publisher GID
+        # a guarded subscription (an origin check) is taken with the publisher GID; a node's
+        # ``polled_subscriptions`` stay out (it takes them itself: the bridge's ChainWatch)
         self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
                        (_NEWEST if getattr(n, "conflatable", True)
                         and s not in getattr(n, "every_message", ()) else _ALL)
                        if self.conflate else _ONE, getattr(n, "origin_guards", {}).get(s))
-                      for n in self.nodes for s in n.subscriptions]
+                      for n in self.nodes for s in n.subscriptions
+                      if s not in getattr(n, "polled_subscriptions", ())]
         self._guards = [g for *_, g in self._subs if g is not None]
         if self._guards:
             self._take_gid = raw_taker().take

@@ -28,6 +28,7 @@ from cp_walking.core.sensors import TICK_NS
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.description.robot import load_robot
 from cp_walking.ros import messages as m
+from cp_walking.ros.bags.live_sets import live_sets
 from cp_walking.ros.bags.reader import (
     BagError,
     BagInfo,
@@ -39,6 +40,7 @@ from cp_walking.ros.bags.reader import (
 )
 from cp_walking.ros.errors import LabelError, MessageError
 from cp_walking.ros.ros_common import LabelledLayout
+from cp_walking.ros.stall import stalls_in_run
 
 ROW_TOPICS: dict[str, tuple[str, m.RecordCodec | LabelledLayout]] = {
     "state": (m.STATE, m.STATE_CODEC), "cp": (m.CP_COMMAND, m.CP_COMMAND_CODEC),
@@ -67,6 +69,9 @@ class BagRun:
     missing: dict[str, int] = field(default_factory=dict)
     #: why the bag does not hold the whole run ('' if it does: :func:`completeness`)
     incomplete: str = ""
+    #: the control nodes that stalled (:func:`~cp_walking.ros.stall.stalls_in_run`): node ->
+    #: its last tick before the gap and the ticks its input went on
+    stalled: dict[str, dict[str, int]] = field(default_factory=dict)
 
 
 def bag_topic(info: BagInfo, topic: str) -> str:
@@ -153,7 +158,8 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
         end = min(end, detected + int(round(FALL_HOLD_S / (TICK_NS * 1e-9))) + 1)
     lacking = {k: sum(1 for i in range(end) if i not in d) for k, d in found.items()}
     return BagRun(plan, controller, walk_start, rows, n, fallen_at, end, lacking,
-                  completeness(info, end, lacking, found["gt"]))
+                  completeness(info, end, lacking, found["gt"]),
+                  stalls_in_run({k: sorted(d) for k, d in found.items()}))
 
 
 def _controller_fall_tick(info: BagInfo) -> int | None:
@@ -258,5 +264,7 @@ def report(bag: str | Path, params_file: str | Path = DEFAULT_PARAMS_FILE,
     metrics = walk_metrics(log, run.controller, len(run.plan.steps))
     metrics.update({"complete": not run.incomplete, "incomplete_reason": run.incomplete,
                     "ticks_expected": run.end, "ticks_missing": max(run.end - run.n, 0),
-                    "messages_missing": dict(run.missing)})
+                    "messages_missing": dict(run.missing),
+                    "live_parameter_sets": [vars(ls) for ls in live_sets(info)],
+                    "stalled_nodes": run.stalled})
     return metrics, log, run, info

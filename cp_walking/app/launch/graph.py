@@ -55,6 +55,7 @@ from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.names import normalize_namespace
 from cp_walking.ros.origin import qualified
+from cp_walking.ros.stall import PRODUCERS, StallWatch
 from sim_bridge.disturbance import (
     Push,
     PushError,
@@ -93,8 +94,6 @@ VIEW_MODULE = "cp_walking.app.live_view_node"
 #: machine it yields the CPU to the walk's nodes
 VIEW_NICE = 10
 #: the node whose rows the launcher takes on each observed topic (anyone else's are dropped)
-PRODUCERS = {"state": "state_estimator", "cp": "cp_controller",
-             "com": "zmp_admittance_controller", "gt": "sim_bridge"}
 #: the launcher's node: the sim bridge starts once it subscribes to the ground truth
 OBSERVER_NODE = "cp_walking_launcher"
 EXTRA_TIME = 0.5  # [s] after the plan's end, as run_walk
@@ -104,9 +103,6 @@ GRAPH_CHECK_S = 0.25
 #: (:meth:`_Observer.linger`; Fast DDS announces a participant every 3 s)
 OTHER_GRAPH_LINGER_MIN_S, OTHER_GRAPH_LINGER_S = 3.0, 6.0
 OTHER_GRAPH = "another graph runs under namespace"
-#: [ticks] a control node whose rows lag the ground truth by more is named as stalled (0.5 s
-#: of sim time: 125 control periods at 250 Hz; real time skips a few, not that many)
-STALL_LAG_TICKS = 500
 STALL_LOG_S = 1.0  # [s] between two log lines naming a stalled node
 #: control rate of a real-time launch whose params file keeps the default (1000 Hz) and no
 #: --control-rate is given: on 2 cores one process per node walks the paper plan in real time
@@ -182,26 +178,6 @@ def _cpu_ticks(pid: int) -> int:
 
 
 #: the row topics of the control chain, upstream first: estimator, CP controller, whole-body
-CHAIN = ("state", "cp", "com")
-
-
-def stalled_in_chain(gt: int, ticks: Sequence[int], lag: int) -> tuple[int, int] | None:
-    """The node of a chain that stalled: the first whose newest tick (``ticks``, upstream
-    first; -1 = none yet) lags its input's by more than ``lag`` ticks (the ground truth's
-    ``gt`` for the first node, else the nearest upstream node that has published), as
-    (index, ticks behind), or None. Measured against its input, not the ground truth: when a
-    node stops, the nodes downstream stop too, a few ticks behind it, and would cross a
-    threshold against the ground truth first."""
-    upstream = gt
-    for i, last in enumerate(ticks):
-        if last < 0:
-            continue
-        if upstream - last > lag:
-            return i, upstream - last
-        upstream = last
-    return None
-
-
 class _Observer:
     """rclpy side of the launcher: collects the four observed topics by tick (or only the
     ground truth, ``metrics=False``: progress and falls, no metrics, one delivery per tick),
@@ -252,9 +228,8 @@ class _Observer:
         self.last_tick = -1  # newest ground-truth tick
         self.last_row_ns = time.monotonic_ns()  # wall time of the newest row of any topic
         self.t_fall: float | None = None  # wall time a fall was first seen
-        #: the newest tick of each row topic, and the nodes found silent (:meth:`stalled_node`)
-        self.key_tick = {"state": -1, "cp": -1, "com": -1, "gt": -1}
-        self.stalled: dict[str, dict[str, int]] = {}
+        #: the newest tick of each row topic, and the nodes found stalled
+        self.stall = StallWatch()
         self._foreign_topics = (GROUND_TRUTH, JOINT_COMMANDS)
 
         def sub(key: str, topic: str, layout: LabelledLayout | RecordCodec,
@@ -270,8 +245,7 @@ class _Observer:
                     self.rows[key][k] = a
                     self.count[key] += 1
                     self.last_row_ns = time.monotonic_ns()
-                    if k > self.key_tick[key]:
-                        self.key_tick[key] = k
+                    self.stall.saw(key, k)
                     if key == "gt":
                         self.last_tick = max(self.last_tick, k)
                         if a[GT["fallen"]] > 0.5 and (self.fallen_at is None
@@ -331,18 +305,6 @@ class _Observer:
                 + ", ".join(f"{counts[n]} nodes named {qualified(ns, n)}" for n in twice)
                 + " (a second launch with this namespace, or a duplicate node name): its "
                 "messages would mix with this graph's")
-
-    def stalled_node(self, lag: int = STALL_LAG_TICKS) -> tuple[str, int] | None:
-        """The stalled node of the control chain (:func:`stalled_in_chain`) with its last
-        tick, or None; it is noted in :attr:`stalled` (the most ticks it lagged by)."""
-        found = stalled_in_chain(self.key_tick["gt"], [self.key_tick[k] for k in CHAIN], lag)
-        if found is None:
-            return None
-        i, behind = found
-        node, last = PRODUCERS[CHAIN[i]], self.key_tick[CHAIN[i]]
-        seen = self.stalled.setdefault(node, {"last_tick": last, "lag_ticks": 0})
-        seen["last_tick"], seen["lag_ticks"] = last, max(seen["lag_ticks"], behind)
-        return node, last
 
     def linger(self, names: Sequence[str], timeout_s: float = OTHER_GRAPH_LINGER_S,
                least_s: float = OTHER_GRAPH_LINGER_MIN_S) -> None:
@@ -646,7 +608,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     m.update({"mode": mode, "compose": compose, "ros_domain_id": domain_id,
               "control_rate": params["state_estimator"]["control_rate"],
               "wall_time_s": wall, "wall_after_fall_s": after_fall, "cpu_percent": cpu,
-              "sim_bridge": stats, "stalled_nodes": obs.stalled,
+              "sim_bridge": stats, "stalled_nodes": obs.stall.stalled,
               "real_time_factor": stats.get("real_time_factor", float("nan")),
               "exit_reason": result.message or ("fell" if m["fell"] else "walked")})
     if rec is not None:
@@ -750,10 +712,10 @@ def _watch(obs: _Observer, group: ProcessGroup, layout: dict, plan: FootstepPlan
             message = (f"graph stalled at tick {seen} ({obs.describe_gaps()})"
                        if seen >= 0 else "graph did not connect")
             break
-        if now >= next_stall_log and (stall := obs.stalled_node()) is not None:
+        if now >= next_stall_log and (stall := obs.stall.check()) is not None:
             next_stall_log = now + STALL_LOG_S
             say(f"node '{stall[0]}' has answered nothing since tick {stall[1]} (the ground "
-                f"truth is at tick {obs.key_tick['gt']}): stalled")
+                f"truth is at tick {obs.stall.tick['gt']}): stalled")
         if now - last_progress > 0.5 and seen >= 0:
             say(f"sim t={seen * TICK:6.3f} s  step "
                 f"{schedule.steps_completed(seen * TICK - walk_start)} of {len(plan.steps)}  "

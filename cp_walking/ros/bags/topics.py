@@ -33,6 +33,7 @@ GRAPH_TYPES: dict[str, str] = {
     m.COM_COMMAND: "std_msgs/msg/Float64MultiArray",
     m.GROUND_TRUTH: "std_msgs/msg/Float64MultiArray",
     m.PUSH_APPLIED: "geometry_msgs/msg/WrenchStamped",  # only on the ticks a push acts
+    m.LIVE_PARAMETERS: "rcl_interfaces/msg/ParameterEvent",  # only when a live set is applied
 }
 
 

@@ -16,10 +16,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+from rcl_interfaces.msg import ParameterEvent
+
 from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import retuned
 from cp_walking.core.plan.footsteps import FootstepPlan
+from cp_walking.ros.messages import LIVE_PARAMETERS, live_parameters_msg
 from cp_walking.ros.node_params import PLAN_LIMIT_PARAMS, ROBOT_PARAM, node_robot, robot_values
 from cp_walking.ros.plan_input import PlanInput
 from cp_walking.ros.ros_common import REVISIONS_QOS, LeanLoop, LoopNode, declare_parameters
@@ -50,6 +53,10 @@ class GraphNode(LoopNode):
         #: may name any plan revision, none may be skipped
         self.every_message = (self.plan_input.subscription,)
         self.lean = LeanLoop(self, timeout_sec=0.1, on_timeout=self.on_idle, conflate=True)
+        #: the applied live sets, each stamped with its first tick (recorded: a rerun applies
+        #: them at the same ticks); only nodes with live parameters have one
+        self.live_pub = self.create_publisher(ParameterEvent, LIVE_PARAMETERS, REVISIONS_QOS) \
+            if self.live_specs else None
 
     def _on_plan_msg(self, revision: int, plan: FootstepPlan) -> None:
         if revision > 0:
@@ -61,8 +68,10 @@ class GraphNode(LoopNode):
                 self.get_logger().warning("a new footstep plan arrived while walking: ignored")
             return
         self.plan = plan
-        self.params.update(self.live_pending)  # set before the plan: the stage starts with it
-        self.live_pending = {}
+        if self.live_pending:  # set before the plan: the stage starts with it (tick 0)
+            self.params.update(self.live_pending)
+            self._publish_live(0, self.live_pending)
+            self.live_pending = {}
         self.on_plan(plan)
         self.lean.rebuild()
         self.get_logger().info(f"footstep plan received ({len(plan.steps)} steps); ready")
@@ -85,8 +94,14 @@ class GraphNode(LoopNode):
                                     f"{exc}")
             return
         self.params.update(changes)
+        self._publish_live(tick, changes)
         self.get_logger().info(f"tick {tick}: live parameter(s) applied: " + ", ".join(
             f"{k} = {v!r} (was {was[k]!r})" for k, v in changes.items()))
+
+    def _publish_live(self, tick: int, changes: dict[str, Any]) -> None:
+        if self.live_pub is not None:
+            self.live_pub.publish(live_parameters_msg(self.get_fully_qualified_name(), tick,
+                                                      changes))
 
     @property
     def robot_model(self) -> RobotModel:
