@@ -223,6 +223,16 @@ def push_limit_problem(push: TickPush, dt: float, max_force: float,
     return None
 
 
+def check_push_limits(pushes: Sequence[TickPush], dt: float, max_force: float,
+                      max_duration: float) -> None:
+    """PushError naming the first push of a run (``simulate`` / ``launch``: ``--push``,
+    ``--push-file``) beyond the sim bridge's bounds (:func:`push_limit_problem`)."""
+    for tp in pushes:
+        problem = push_limit_problem(tp, dt, max_force, max_duration)
+        if problem is not None:
+            raise PushError(f"push {tp.spec(dt)!r}: {problem} (sim_bridge parameters)")
+
+
 def resolve_pushes(pushes: Iterable[Push], dt: float, schedule: GaitSchedule | None = None,
                    walk_start: float = 0.0) -> list[TickPush]:
     """:func:`resolve_push` of each push."""

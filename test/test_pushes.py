@@ -132,7 +132,10 @@ def test_bad_push_files_name_the_field(tmp_path, text: str, field: str) -> None:
     (["--push", "30,0,0@1:0"], "field 'duration'"),
     (["--push", "30,0,0@1:0.1:nobody"], "unknown body 'nobody'"),
     (["--push", "30,0,0@step9.mid_single_support:0.1"], "field 'step' = 9"),
-    (["--push-file", "/nonexistent/s.yaml"], "push file /nonexistent/s.yaml")])
+    (["--push-file", "/nonexistent/s.yaml"], "push file /nonexistent/s.yaml"),
+    # beyond the sim bridge's bounds, in process as in the graph
+    (["--push", "1e7,0,0@1:0.1"], "above max_push_force 2000 N (sim_bridge parameters)"),
+    (["--push", "10,0,0@1:10"], "above max_push_duration 5 s (sim_bridge parameters)")])
 def test_the_cli_refuses_bad_pushes_with_exit_2(argv: list[str], msg: str, capsys) -> None:
     for cmd in ("simulate", "launch"):
         assert cli_main([cmd, *argv]) == 2

@@ -118,7 +118,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     Returns the log and metrics."""
     from sim_bridge.command_extrapolation import CommandHistory
     from sim_bridge.config import SIM_BRIDGE_PARAMS  # only needed here
-    from sim_bridge.disturbance import PushSchedule, resolve_pushes
+    from sim_bridge.disturbance import PushSchedule, check_push_limits, resolve_pushes
     from sim_bridge.physics import simulated_robot
     from sim_bridge.sensor_frame import read_sensor_frame
     from sim_bridge.sensor_model import SensorModel, SensorModelConfig
@@ -136,7 +136,9 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
     dt = sim.timestep
     start = stages.cp.config.walk_start_time
-    schedule = PushSchedule(resolve_pushes(pushes, dt, stages.whole_body.schedule, start))
+    push_ticks = resolve_pushes(pushes, dt, stages.whole_body.schedule, start)
+    check_push_limits(push_ticks, dt, sim_p["max_push_force"], sim_p["max_push_duration"])
+    schedule = PushSchedule(push_ticks)
     schedule.check_bodies(sim)
     end = start + stages.whole_body.schedule.end_time
     n_ticks = int(round((end + extra_time) / dt))

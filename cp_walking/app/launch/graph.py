@@ -60,7 +60,7 @@ from sim_bridge.disturbance import (
     Push,
     PushError,
     PushSchedule,
-    push_limit_problem,
+    check_push_limits,
     resolve_pushes,
 )
 
@@ -488,12 +488,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
 
             PushSchedule(push_ticks).check_bodies(BipedSim(robot=robot))
             bounds = params["sim_bridge"]
-            for tp in push_ticks:
-                limit = push_limit_problem(tp, TICK, bounds["max_push_force"],
-                                           bounds["max_push_duration"])
-                if limit is not None:
-                    raise PushError(f"push {tp.spec(TICK)!r}: {limit} (sim_bridge "
-                                    "parameters)")
+            check_push_limits(push_ticks, TICK, bounds["max_push_force"],
+                              bounds["max_push_duration"])
     except (PushError, InputError) as exc:
         return LaunchResult(2, message=str(exc))
     zmp_model = params["zmp_admittance_controller"]["zmp_model"]
