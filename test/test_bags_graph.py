@@ -48,8 +48,8 @@ def test_recorded_count_equals_published_count(recorded: tuple[Path, dict]) -> N
         assert c["published"] == c["recorded"], topic
         # /clock runs at the bridge's clock_rate (may be below 1 kHz), the plan is latched
         low = topic.endswith("footstep_plan") or topic == "/clock"
-        if topic.endswith(("sim/push_applied", "live_parameters")):  # none here: no push,
-            # no live parameter set
+        if topic.endswith(("sim/push_applied", "live_parameters", "cp_walking/fall")):
+            # none here: no push, no live parameter set, no fall
             assert c["published"] == 0, topic
             continue
         assert c["published"] >= (1 if low else n), topic

@@ -269,8 +269,10 @@ def test_a_fall_detected_by_the_controller_exits_1_before_the_ground_truth(
     """The controller sees the fall from its sensors, says so (one error line, the latched
     fall message), keeps commanding (its safe posture: no lockstep timeout) and the run ends
     FALL_HOLD_S later with exit 1, though the ground truth has not tripped yet. In lockstep
-    the metrics are run_walk's."""
-    rc, m, rep, log, _ = _launch(tmp_path, FALLING, mode)
+    the metrics are run_walk's, and ``report`` on the bag says the same fall."""
+    bag = tmp_path / "bag"
+    rc, m, rep, log, _ = _launch(tmp_path, FALLING, mode,
+                                 extra=("--record", str(bag)) if mode == "lockstep" else ())
     assert rc == 1 and m["fell"] is True, log[-2000:]
     assert m["fall_detected_by"][0] == BY_CONTROLLER, m
     d = m["fall_detection"]
@@ -286,6 +288,12 @@ def test_a_fall_detected_by_the_controller_exits_1_before_the_ground_truth(
             assert m[key] == ref[key], key
         assert m["fall_detected_by"] == [BY_CONTROLLER]  # the ground truth had not tripped
         assert m["sim_bridge"]["timeouts"] == 0  # commands kept coming after the detection
+        from cp_walking.app.evaluation.bag_report import report
+
+        r = report(bag)[0]
+        for key in ("fell", "fall_detected_by", "fall_detection", "fall_ground_truth_t",
+                    "steps_completed"):
+            assert r[key] == m[key], (key, r[key], m[key])
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
@@ -446,14 +454,17 @@ def test_a_failed_recording_ends_with_its_reason_and_its_report_says_so(tmp_path
 def test_a_stopped_node_is_named_by_the_launcher_in_real_time(tmp_path: Path) -> None:
     """SIGSTOP of the estimator's process for 3 s during a real-time walk (one process per
     node): the launcher and the sim bridge name it as stalled (throttled), the metrics list
-    it; the exit code is the ground truth's as ever."""
+    it, and so does ``report`` on the bag (rows on the 250 Hz control ticks); the exit code
+    is the ground truth's as ever."""
     plan_file = tmp_path / "plan.yaml"
     save_plan(SHORT, plan_file)
-    log, metrics = tmp_path / "launch.log", tmp_path / "metrics.json"
+    log, metrics, bag = tmp_path / "launch.log", tmp_path / "metrics.json", tmp_path / "bag"
     with _running([*_cli(), "launch", "--plan", str(plan_file), "--mode", "realtime",
-                   "--compose", "none", "--metrics", str(metrics)], log, _local_env()) as proc:
+                   "--compose", "none", "--metrics", str(metrics), "--record", str(bag)], log,
+                  _local_env()) as proc:
         _wait_for(log, "graph connected; walking", proc)
         pid = int(re.search(r"started state_estimator \(pid (\d+)\)", log.read_text())[1])
+        time.sleep(1.5)  # into the walk (it starts at 0.5 s): the bag has a part of it
         os.kill(pid, signal.SIGSTOP)
         time.sleep(3.0)  # the fault's length, not an assertion
         os.kill(pid, signal.SIGCONT)
@@ -466,9 +477,22 @@ def test_a_stopped_node_is_named_by_the_launcher_in_real_time(tmp_path: Path) ->
     launcher = [ln for ln in lines if ln.startswith("[launch] ")]
     assert len(launcher) <= 4 + 1, lines  # once a second at most over the 3 s
     assert m["stalled_nodes"]["state_estimator"]["lag_ticks"] > 500, m["stalled_nodes"]
-    assert rc == (1 if m["fell"] else 0), text[-3000:]
+    # fell: 1; walked the plan: 0; standing with steps not walked: 3, the node named
+    walked = m["steps_completed"] == m["steps_planned"]
+    assert rc == (1 if m["fell"] else 0 if walked else 3), text[-3000:]
+    if rc == 3:
+        assert m["exit_reason"].startswith("node 'state_estimator' stalled after tick "), m
     bridge = [ln for ln in lines if "[sim_bridge]: " in ln]
     assert bridge and len(bridge) <= 3 + 1, lines  # once a second of sim time at most
     assert set(m["sim_bridge"]["stalled_nodes"]) == {"state_estimator"}, m["sim_bridge"]
-    # (``report`` cannot read this bag: its rows are on the 250 Hz control ticks only, and
-    # a report needs every row on one tick; README Known limitations)
+    out = tmp_path / "report.json"
+    rep = subprocess.run([*_cli(), "report", str(bag), "--metrics", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert rep.returncode == rc, rep.stdout + rep.stderr  # the launcher's exit code
+    assert "STALLED: node 'state_estimator' answered nothing after tick" in rep.stdout
+    r = json.loads(out.read_text())
+    assert set(r["stalled_nodes"]) == {"state_estimator"}, r["stalled_nodes"]
+    assert r["stalled_nodes"]["state_estimator"]["lag_ticks"] > 2000  # 3 s, RTF near 1
+    assert r["complete"] is True and r["fell"] == m["fell"], r
+    # the steps the controllers ran, as the launcher says (not those of the plan's clock)
+    assert r["steps_completed"] == m["steps_completed"], (r, m)

@@ -36,10 +36,7 @@ def test_every_parameter_is_in_its_node_table() -> None:
 
 
 def test_every_topic_is_in_the_topic_table() -> None:
-    topics = [messages.CLOCK, messages.JOINT_STATES, messages.IMU, *messages.WRENCH.values(),
-              messages.JOINT_COMMANDS, messages.FOOTSTEP_PLAN, messages.STATE,
-              messages.CP_COMMAND, messages.COM_COMMAND, messages.GROUND_TRUTH]
-    for topic in topics:
+    for topic in messages.ALL_TOPICS:
         assert f"`{topic}`" in README, f"topic {topic} missing from README"
 
 

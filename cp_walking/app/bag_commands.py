@@ -88,7 +88,8 @@ def add_replay_parser(sub: Subparsers) -> None:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """CLI handler of ``cp-walking report``: 0 walked, 1 fell, 2 bad bag / usage, 3 the bag
-    lacks part of its run (said in the first line; 0 / 1 with ``--allow-incomplete``)."""
+    lacks part of its run (said in the first line; 0 / 1 with ``--allow-incomplete``) or a
+    node stalled and the plan's steps were not all walked (a ``STALLED:`` line)."""
     from cp_walking.app.evaluation import video  # first: it picks MuJoCo's GL backend
     from cp_walking.app.evaluation.bag_report import report
     from cp_walking.app.evaluation.table import print_table
@@ -141,7 +142,11 @@ def cmd_report(args: argparse.Namespace) -> int:
         print(f"video written to {video_opts.path}")
     if run.incomplete and not args.allow_incomplete:
         return 3
-    return 1 if metrics["fell"] else 0
+    if metrics["fell"]:
+        return 1
+    if metrics["stalled_nodes"] and metrics["steps_completed"] < metrics["steps_planned"]:
+        return 3  # standing, not walked: as the launcher's exit code
+    return 0
 
 
 def add_report_parser(sub: Subparsers) -> None:

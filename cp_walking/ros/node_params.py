@@ -41,6 +41,14 @@ JOINTS_PARAM = ParamSpec("joints", "str_list", "joint order of the position comm
                          "ros2_control forward_command_controller 'joints'); [''] = the "
                          "robot YAML's order", default=[""])
 #: every graph node's robot (:mod:`cp_walking.description.robot`)
+#: the state estimator's sensor subscriptions: reliable (lockstep: no tick lost), or best
+#: effort (real time, as ``cp-walking launch --mode realtime`` sets it: after a stall the
+#: newest messages come at once; a reliable reader first waits for the repair of every older
+#: one, up to a heartbeat period, and a 3 s SIGSTOP never caught up)
+SENSOR_RELIABILITY_PARAM = ParamSpec(
+    "sensor_reliability", "str", "QoS reliability of the sensor subscriptions (reliable: "
+    "lockstep; best_effort: real time)", default="reliable",
+    choices=("reliable", "best_effort"))
 ROBOT_PARAM = ParamSpec("robot", "str", "the robot: a name of the package's "
                         "cp_walking/description/robots/ or the path of a robot YAML",
                         default=DEFAULT_ROBOT)
@@ -71,7 +79,8 @@ def node_params() -> dict[str, tuple[ParamSpec, ...]]:
 
     limits = PLAN_LIMIT_PARAMS
     return {"footstep_planner": (*FOOTSTEP_PLANNER_PARAMS, ROBOT_PARAM, *limits),
-            "state_estimator": (*STATE_ESTIMATOR_PARAMS, ROBOT_PARAM, *limits),
+            "state_estimator": (*STATE_ESTIMATOR_PARAMS, SENSOR_RELIABILITY_PARAM, ROBOT_PARAM,
+                                *limits),
             "cp_controller": (*CP_CONTROLLER_PARAMS, ROBOT_PARAM, *limits),
             "zmp_admittance_controller": (*WHOLE_BODY_PARAMS, JOINTS_PARAM, ROBOT_PARAM,
                                           *limits),

@@ -59,6 +59,11 @@ from cp_walking.ros.rcl_take import raw_taker
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+#: The sensor subscriptions of a real-time estimator (``sensor_reliability: best_effort``): the
+#: newest messages, no waiting for the repair of older ones after a stall
+SENSOR_BEST_EFFORT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                    reliability=ReliabilityPolicy.BEST_EFFORT,
+                                    durability=DurabilityPolicy.VOLATILE)
 #: The graph's own topics (plan excepted): reliable, transient local, depth 1000 (1 s of ticks:
 #: an observer such as the launcher may lag the lockstep chain by that much without losing a
 #: sample). A node that joins late (startup) still gets the tick it missed, so lockstep never

@@ -13,6 +13,8 @@ parameters file.
 
 from __future__ import annotations
 
+import json
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +22,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cp_walking.app.evaluation.metrics import FALL_HOLD_S, WalkLog, log_from_rows, walk_metrics
+from cp_walking.app.evaluation.metrics import (
+    FALL_HOLD_S,
+    WalkLog,
+    fall_metrics,
+    log_from_rows,
+    walk_metrics,
+)
 from cp_walking.core.errors import PlanError
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.core.plan.footsteps import FootstepPlan, plan_from_yaml
@@ -72,6 +80,10 @@ class BagRun:
     #: the control nodes that stalled (:func:`~cp_walking.ros.stall.stalls_in_run`): node ->
     #: its last tick before the gap and the ticks its input went on
     stalled: dict[str, dict[str, int]] = field(default_factory=dict)
+    #: the tick of each row (0..n-1 in lockstep; the control ticks of a decimated real-time
+    #: run), and the period [ticks] on which every row is due
+    ticks: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    period: int = 1
 
 
 def bag_topic(info: BagInfo, topic: str) -> str:
@@ -143,47 +155,57 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
         found[key].setdefault(m.tick_of_seconds(float(a[0])), a)
     n_max = int(ri["ticks"]) if "ticks" in ri else 1 + max(
         (max(d) for d in found.values() if d), default=-1)
-    complete = 0
-    while complete < n_max and all(complete in d for d in found.values()):
-        complete += 1
     fallen = sorted(k for k, a in found["gt"].items() if a[GT["fallen"]] > 0.5)
     fallen_at = fallen[0] if fallen else None
-    n = complete if fallen_at is None else min(complete, fallen_at + 1)
-    if n == 0:
-        raise BagError(f"{info.folder}: no tick has all of {list(by_topic)}")
-    rows = {k: np.array([found[k][i] for i in range(n)]) for k in ROW_TOPICS}
+    # the run ends at the ground truth's fall, or the controller's detection and its hold
+    # (the bridge steps on until the teardown: not part of the run), or its planned ticks
     end = n_max if fallen_at is None else min(n_max, fallen_at + 1)
-    detected = _controller_fall_tick(info)
+    detected = controller_fall(info)
     if detected is not None:
-        end = min(end, detected + int(round(FALL_HOLD_S / (TICK_NS * 1e-9))) + 1)
-    lacking = {k: sum(1 for i in range(end) if i not in d) for k, d in found.items()}
-    return BagRun(plan, controller, walk_start, rows, n, fallen_at, end, lacking,
-                  completeness(info, end, lacking, found["gt"]),
-                  stalls_in_run({k: sorted(d) for k, d in found.items()}))
+        end = min(end, detected[0] + int(round(FALL_HOLD_S / (TICK_NS * 1e-9))) + 1)
+    # the ticks that have every row (as the launcher's metrics take them): all of them in
+    # lockstep, the control ticks a real-time run with a decimated control delivered
+    ticks = [k for k in sorted(found["gt"]) if k < end and all(k in d for d in found.values())]
+    if not ticks:
+        raise BagError(f"{info.folder}: no tick has all of {list(by_topic)}")
+    rows = {k: np.array([found[k][i] for i in ticks]) for k in ROW_TOPICS}
+    # the rows due: state and commands on control ticks, the ground truth on sensor ticks
+    periods = ri.get("periods", [1, 1])  # (the bag's metadata holds values as text)
+    control, sensor = (int(p) for p in (json.loads(periods) if isinstance(periods, str)
+                                        else periods))
+    due = {"state": control, "cp": control, "com": control, "gt": sensor}
+    lacking = {k: sum(1 for i in range(0, end, due[k]) if i not in d) for k, d in found.items()}
+    return BagRun(plan, controller, walk_start, rows, len(ticks), fallen_at, end, lacking,
+                  completeness(info, end, lacking, found["gt"], sensor),
+                  stalls_in_run({k: sorted(d) for k, d in found.items()}),
+                  np.array(ticks, dtype=np.int64), math.lcm(control, sensor))
 
 
-def _controller_fall_tick(info: BagInfo) -> int | None:
-    """The tick of the controller's fall report (``cp_walking/fall``) in the bag, or None."""
+def controller_fall(info: BagInfo) -> tuple[int, str] | None:
+    """(tick, "criterion: ...") of the controller's fall report (``cp_walking/fall``, std_msgs
+    String ``tick=<k>: <criterion>: ...``) in the bag, or None (none, or a bag recorded before
+    the topic was)."""
     topic = bag_topic(info, m.FALL)
     if topic not in info.topics:
         return None
     for raw in iter_raw(info, [topic]):
-        head = str(getattr(deserialize(raw), "data", "")).partition(":")[0]
+        head, _, text = str(getattr(deserialize(raw), "data", "")).partition(":")
         try:
-            return m.label_tick([head])
+            tick = m.label_tick([head])
         except ValueError:
             return None
+        return None if tick is None else (tick, text.strip())
     return None
 
 
 def completeness(info: BagInfo, end: int, missing: dict[str, int],
-                 gt: dict[int, Any]) -> str:
+                 gt: dict[int, Any], sensor_period: int = 1) -> str:
     """Why the bag lacks part of its run, or '': not closed (a killed recorder), the ground
-    truth (published on every tick) ending before the run's ``end``, or, in lockstep (every
-    row on every tick), a missing row."""
+    truth (published on every sensor tick, every ``sensor_period`` ticks) ending before the
+    run's ``end``, or, in lockstep (every row on every tick), a missing row."""
     why = [w for w in info.warnings if "not closed" in w]
     last = max(gt, default=-1)
-    if last + 1 < end:
+    if last + sensor_period < end:
         why.append(f"the recording stops at tick {last}, the run had {end} ticks")
     if info.run_info.get("mode") == "lockstep" and any(missing.values()):
         why.append("missing rows " + ", ".join(f"{k} {v}" for k, v in missing.items() if v))
@@ -262,8 +284,13 @@ def report(bag: str | Path, params_file: str | Path = DEFAULT_PARAMS_FILE,
     run = load_run(info, params_file, controller)
     log = log_from_rows(run.plan, run.walk_start, run.rows, run.n, bag_robot(info))
     metrics = walk_metrics(log, run.controller, len(run.plan.steps))
+    # the fall keys as the launcher writes them: the controller's report, the ground truth's
+    # fall within the run
+    gt_fall = run.fallen_at if run.fallen_at is not None and run.fallen_at < run.end else None
+    metrics.update(fall_metrics(controller_fall(info), gt_fall))
     metrics.update({"complete": not run.incomplete, "incomplete_reason": run.incomplete,
-                    "ticks_expected": run.end, "ticks_missing": max(run.end - run.n, 0),
+                    "ticks_expected": run.end,
+                    "ticks_missing": max(len(range(0, run.end, run.period)) - run.n, 0),
                     "messages_missing": dict(run.missing),
                     "live_parameter_sets": [vars(ls) for ls in live_sets(info)],
                     "stalled_nodes": run.stalled})

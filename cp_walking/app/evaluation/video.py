@@ -264,11 +264,12 @@ def track_from_bag(run: BagRun, log: WalkLog, joints: dict[int, NDArray[np.float
 
     names = GROUND_TRUTH_LAYOUT.names
     base = [names.index(f"base_{c}") for c in ("x", "y", "z", "qw", "qx", "qy", "qz")]
-    ticks = sorted(k for k in joints if 0 <= k < run.n)
-    if not ticks:
+    row_of = {int(k): i for i, k in enumerate(run.ticks)}  # a row per tick that has all
+    rows = sorted(row_of[k] for k in joints if k in row_of)
+    if not rows:
         raise VideoError("the bag has no joint positions at the frame times")
-    qpos = [np.concatenate([run.rows["gt"][k, base], joints[k]]) for k in ticks]
-    return track_from_log(log, ticks, qpos, run.plan, label)
+    qpos = [np.concatenate([run.rows["gt"][i, base], joints[int(run.ticks[i])]]) for i in rows]
+    return track_from_log(log, rows, qpos, run.plan, label)
 
 
 def render_bag_video(info: BagInfo, run: BagRun, log: WalkLog, options: VideoOptions,
@@ -281,8 +282,11 @@ def render_bag_video(info: BagInfo, run: BagRun, log: WalkLog, options: VideoOpt
     from cp_walking.app.evaluation.bag_report import bag_robot, load_joint_positions
     from cp_walking.description.robot import load_robot
 
-    ticks = frame_ticks(run.n, options.fps)
-    joints = load_joint_positions(info, (int(k) for k in ticks))
+    # the row nearest to each frame time at or before it (rows are on every tick in lockstep,
+    # on the control ticks of a decimated real-time run)
+    frames = frame_ticks(int(run.ticks[-1]) + 1, options.fps)
+    rows = np.unique(np.searchsorted(run.ticks, frames, side="right") - 1)
+    joints = load_joint_positions(info, (int(run.ticks[i]) for i in rows))
     track = track_from_bag(run, log, joints, law_label(run.controller))
     model = mujoco.MjModel.from_xml_path(str(load_robot(bag_robot(info)).model_path))
     return render_video(model, track, options, progress)

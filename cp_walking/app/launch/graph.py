@@ -464,10 +464,12 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         robot_p = {"robot": str(robot)} if robot else {}
         plan = load_planner_plan({"plan_file": str(plan_path), **robot_p})
         rate = {} if control_rate is None else {"control_rate": float(control_rate)}
+        # real time: the estimator takes the newest sensor messages (SENSOR_RELIABILITY_PARAM)
+        sensors = {"sensor_reliability": "best_effort"} if mode == "realtime" else {}
         for _ in range(2):
             params = validate_graph(params_file, NODES, {
                 "footstep_planner": {"plan_file": str(Path(plan_path).resolve()), **robot_p},
-                "state_estimator": {**rate, **robot_p},
+                "state_estimator": {**rate, **robot_p, **sensors},
                 "cp_controller": {"controller": controller, **robot_p},
                 "zmp_admittance_controller": robot_p,
                 "sim_bridge": {"mode": mode, **rate, **robot_p}}, plan)
@@ -512,7 +514,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     sim = "true" if use_sim_time else "false"
     overrides = {
         "footstep_planner": {"plan_file": str(Path(plan_path).resolve()), **robot_p},
-        "state_estimator": {**{k: repr(v) for k, v in rate.items()}, **robot_p},
+        "state_estimator": {**{k: repr(v) for k, v in rate.items()}, **robot_p, **sensors},
         "cp_controller": {"controller": controller, **robot_p},
         "zmp_admittance_controller": dict(robot_p),
         "sim_bridge": {"mode": mode, **{k: repr(v) for k, v in rate.items()}, **robot_p,
@@ -523,6 +525,10 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                        **({"accept_pushes_from": "[" + ",".join(f"'{n}'" for n in push_sources)
                            + "]"} if push_sources else {})},
     }
+    bridge = params["sim_bridge"]
+    # the rows due: on control ticks (state, commands), on sensor ticks (the ground truth)
+    periods = (control_period(bridge["control_rate"]),
+               sensor_period(bridge["sensor_rate"], bridge["control_rate"]))
     rec = None
     if record is not None:
         from cp_walking.app.launch.record import LaunchRecording
@@ -530,17 +536,15 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         rec = LaunchRecording(Path(record), tmp, record_overwrite, namespace, {
             "plan": Path(plan_path).read_text(), "plan_file": str(plan_path),
             "controller": controller, "walk_start_time": walk_start, "mode": mode,
-            "ticks": n, "params": params_file.read_text(), **robot_p})
+            "ticks": n, "params": params_file.read_text(), **robot_p,
+            "periods": list(periods)})
         if "sim_bridge" in layout.get("container", ()):  # record inside the container
             rec.host = "container"
             layout = {**layout, "container": ("recorder", *layout["container"])}
             overrides["recorder"] = {**rec.node_params(), "writer": "process"}
         else:
             overrides["sim_bridge"]["observers"] = f"[{OBSERVER_NODE},recorder]"
-    bridge = params["sim_bridge"]
-    obs = _Observer(domain_id, n, metrics, namespace,
-                    (control_period(bridge["control_rate"]),
-                     sensor_period(bridge["sensor_rate"], bridge["control_rate"])))
+    obs = _Observer(domain_id, n, metrics, namespace, periods)
     foreign = obs.foreign_graph()
     if foreign:
         obs.close()
@@ -612,6 +616,14 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     result.metrics = m
     if result.code in (0, 1):
         result.code = 1 if m["fell"] else 0
+    if result.code == 0 and obs.stall.stalled and m["steps_completed"] < n_steps:
+        # standing, but not walked: a node stalled and the controllers never ran the rest
+        node, st = next(iter(obs.stall.stalled.items()))
+        result.code, result.message = 3, (
+            f"node '{node}' stalled after tick {st['last_tick']}: steps "
+            f"{m['steps_completed']} of {n_steps} walked")
+        m["exit_reason"] = result.message
+        say(f"ERROR: {result.message}")
     if rec is not None:
         r = m["recording"]
         say(f"recorded {r['recorded_total']} of {r['published_total']} published messages to "
@@ -735,7 +747,8 @@ def _run_metrics(obs: _Observer, plan: FootstepPlan, walk_start: float, controll
                  with_rows: bool, robot: str | None = None) -> tuple[dict, WalkLog | None]:
     """The metrics of what ran: ``fell`` and the other ``fall_*`` keys from the ground truth
     and the controller's fall report (:func:`~cp_walking.app.evaluation.metrics.fall_metrics`,
-    whatever rows are missing), ``steps_completed``, the CP metrics over the ticks that have all
+    whatever rows are missing), ``steps_completed`` (up to the last tick that has all four rows;
+    the ground truth's end with ``--no-metrics``), the CP metrics over the ticks that have all
     four rows, and the missing rows counted per topic; and the log of those ticks."""
     end = min(obs.end, max(obs.last_tick + 1, 0))
     t_last = (end - 1) * TICK - walk_start
@@ -758,6 +771,9 @@ def _run_metrics(obs: _Observer, plan: FootstepPlan, walk_start: float, controll
             m["note"] = str(exc)
         else:
             m.update({k: v for k, v in cp.items() if k not in m})
+            # the steps the controllers ran: up to the last tick with all rows, not the
+            # ground truth's end (a node that stalled for good walked no further)
+            m["steps_completed"] = cp["steps_completed"]
     return m, log
 
 

@@ -34,6 +34,7 @@ GRAPH_TYPES: dict[str, str] = {
     m.GROUND_TRUTH: "std_msgs/msg/Float64MultiArray",
     m.PUSH_APPLIED: "geometry_msgs/msg/WrenchStamped",  # only on the ticks a push acts
     m.LIVE_PARAMETERS: "rcl_interfaces/msg/ParameterEvent",  # only when a live set is applied
+    m.FALL: "std_msgs/msg/String",  # latched, once: the controller's fall detection
 }
 
 

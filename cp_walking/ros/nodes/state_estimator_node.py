@@ -33,9 +33,11 @@ from cp_walking.ros.messages import (
     WRENCH,
     RawSensorFrameAssembler,
 )
+from cp_walking.ros.node_params import SENSOR_RELIABILITY_PARAM
 from cp_walking.ros.nodes.graph_node import GraphNode
 from cp_walking.ros.ros_common import (
     GRAPH_QOS,
+    SENSOR_BEST_EFFORT_QOS,
     SENSOR_QOS,
     KeyedThrottle,
     run_node,
@@ -59,7 +61,7 @@ class StateEstimatorNode(GraphNode):
     conflatable = False
 
     def __init__(self) -> None:
-        super().__init__("state_estimator", STATE_ESTIMATOR_PARAMS)
+        super().__init__("state_estimator", (*STATE_ESTIMATOR_PARAMS, SENSOR_RELIABILITY_PARAM))
         self._frames = RawSensorFrameAssembler(self.robot.joints)
         self._period = control_period(self.params["control_rate"])
         self._pending: int | None = None  # newest complete tick not yet run
@@ -70,10 +72,12 @@ class StateEstimatorNode(GraphNode):
     def on_plan(self, plan: FootstepPlan) -> None:
         self.estimator = make_estimator(self.robot_model, plan, self.params)
         self.pub = self.create_publisher(CpState, STATE, GRAPH_QOS)
+        qos = SENSOR_QOS if self.params["sensor_reliability"] == "reliable" \
+            else SENSOR_BEST_EFFORT_QOS
         for kind, mtype, topic in (("joint_states", JointState, JOINT_STATES), ("imu", Imu, IMU),
                                    ("left", WrenchStamped, WRENCH["left"]),
                                    ("right", WrenchStamped, WRENCH["right"])):
-            self.create_subscription(mtype, topic, self._receiver(kind), SENSOR_QOS, raw=True)
+            self.create_subscription(mtype, topic, self._receiver(kind), qos, raw=True)
 
     def _receiver(self, kind: str):  # noqa: ANN202
         put, topic = self._frames.put, self.resolve_topic_name(_TOPICS[kind])  # as logged
