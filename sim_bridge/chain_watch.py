@@ -16,6 +16,8 @@ from cp_walking_msgs.msg import CpCommand, CpState
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from cp_walking.core.sensors import TICK_NS
+from cp_walking.ros.cdr import header_end
+from cp_walking.ros.errors import CdrError
 from cp_walking.ros.names import CP_COMMAND, STATE
 from cp_walking.ros.stall import StallWatch
 
@@ -26,14 +28,6 @@ PEEK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 #: [ticks] between two stall checks (and log lines naming the node) while the commands are
 #: silent: 1 s of sim time
 CHECK_EVERY = 1000
-
-
-def _stamp_tick(raw: bytes) -> int:
-    """Tick of a serialized CpState / CpCommand: its header stamp follows the 4-byte CDR
-    encapsulation (int32 sec, uint32 nanosec, little endian as Fast DDS writes them)."""
-    sec = int.from_bytes(raw[4:8], "little", signed=True)
-    nsec = int.from_bytes(raw[8:12], "little")
-    return (sec * 1_000_000_000 + nsec) // TICK_NS
 
 
 class ChainWatch:
@@ -58,8 +52,11 @@ class ChainWatch:
         self._next = k + CHECK_EVERY
         for key, sub in self._subs.items():
             taken = sub.handle.take_message(sub.msg_type, True)
-            if taken is not None and len(taken[0]) >= 12:
-                self.watch.saw(key, _stamp_tick(taken[0]))
+            if taken is not None:
+                try:
+                    self.watch.saw(key, header_end(taken[0])[0] // TICK_NS)
+                except CdrError:
+                    pass  # not a stamped message: it names no tick
         self.watch.saw("gt", k)
         self.watch.saw("com", com_tick)
         found = self.watch.check()
