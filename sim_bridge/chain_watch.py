@@ -25,9 +25,9 @@ from cp_walking.ros.stall import StallWatch
 PEEK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
-#: [ticks] between two stall checks (and log lines naming the node) while the commands are
-#: silent: 1 s of sim time
-CHECK_EVERY = 1000
+#: [ticks] between two stall checks while the commands are silent (a node is named by two in
+#: a row), and between two log lines naming it: 0.25 s and 1 s of sim time
+CHECK_EVERY, LOG_EVERY = 250, 1000
 
 
 class ChainWatch:
@@ -40,13 +40,15 @@ class ChainWatch:
                                               ("cp", CpCommand, CP_COMMAND))}
         #: not in the bridge's wait set (:class:`~cp_walking.ros.ros_common.LeanLoop`)
         node.polled_subscriptions = tuple(self._subs.values())
-        self.watch = StallWatch()
-        self._next = 0
+        # a node is named when two checks in a row find it: its input may have just resumed
+        # with a burst it has not answered yet
+        self.watch = StallWatch(confirm=2)
+        self._next = self._next_log = 0
 
     def check(self, k: int, com_tick: int) -> tuple[str, int, int] | None:
-        """At most every :data:`CHECK_EVERY` ticks: (stalled node, its last tick, ticks
-        behind its input) with the bridge at tick ``k`` and the newest command answering tick
-        ``com_tick``, or None (also between checks)."""
+        """Every :data:`CHECK_EVERY` ticks, with the bridge at tick ``k`` and the newest
+        command answering tick ``com_tick``: (stalled node, its last tick, ticks behind its
+        input) to log, at most every :data:`LOG_EVERY` ticks; else None."""
         if k < self._next:
             return None
         self._next = k + CHECK_EVERY
@@ -60,7 +62,8 @@ class ChainWatch:
         self.watch.saw("gt", k)
         self.watch.saw("com", com_tick)
         found = self.watch.check()
-        if found is None:
+        if found is None or k < self._next_log:
             return None
+        self._next_log = k + LOG_EVERY
         node, last = found
         return node, last, self.watch.stalled[node]["lag_ticks"]

@@ -21,7 +21,7 @@ from cp_walking.ros import messages as m
 from cp_walking.ros.bags.topics import graph_topics
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.node_params import FOOTSTEP_PLANNER_PARAMS
-from cp_walking.ros.stall import stalled_in_chain, stalls_in_run
+from cp_walking.ros.stall import StallWatch, stalled_in_chain, stalls_in_run
 
 PAPER = CONFIG_DIR / "paper_plan.yaml"
 
@@ -150,3 +150,18 @@ def test_a_recorded_run_names_the_node_that_stalled_not_the_ones_after_it() -> N
     # a gap of at most the lag is no stall
     short = [k for k in every4 if not 1000 < k < 1500]
     assert stalls_in_run({"gt": gt, "state": short, "cp": short, "com": short}) == {}
+
+
+def test_a_watch_that_looks_seldom_names_a_node_found_twice_in_a_row() -> None:
+    """The bridge's watch (confirm=2): the whole-body controller, just handed 2400 ticks of
+    input by a resumed estimator, is not named at that check; a node still silent at the
+    next check is."""
+    w = StallWatch(confirm=2)
+    for key, tick in (("gt", 3600), ("state", 3596), ("cp", 3596), ("com", 1132)):
+        w.saw(key, tick)
+    assert w.check() is None and w.stalled == {}
+    w.saw("com", 3600)
+    w.saw("gt", 4600)
+    assert w.check() is None  # it answered; the estimator is 1004 behind for the first time
+    assert w.check() == ("state_estimator", 3596)
+    assert w.stalled == {"state_estimator": {"last_tick": 3596, "lag_ticks": 1004}}

@@ -41,10 +41,16 @@ class StallWatch:
     (:meth:`check`): :attr:`stalled` maps a node to its last tick and the most ticks it
     lagged its input by, as the launcher's metrics and ``report`` give it."""
 
-    def __init__(self, lag: int = STALL_LAG_TICKS) -> None:
+    def __init__(self, lag: int = STALL_LAG_TICKS, confirm: int = 1) -> None:
         self.lag = lag
+        #: checks in a row that must find the same node at the same last tick before it is
+        #: named (a checker that looks seldom, the bridge, gives a node that just got a burst
+        #: of input, after its upstream resumed, one check period to answer)
+        self.confirm = confirm
         self.tick = dict.fromkeys(("gt", *CHAIN), -1)
         self.stalled: dict[str, dict[str, int]] = {}
+        self._seen: tuple[str, int] | None = None
+        self._streak = 0
 
     def saw(self, key: str, tick: int) -> None:
         """A row of ``key`` ("gt", "state", "cp", "com") for ``tick`` was seen."""
@@ -52,12 +58,18 @@ class StallWatch:
             self.tick[key] = tick
 
     def check(self) -> tuple[str, int] | None:
-        """The stalled node with its last tick, or None; noted in :attr:`stalled`."""
+        """The stalled node with its last tick (found by :attr:`confirm` checks in a row), or
+        None; noted in :attr:`stalled`."""
         found = stalled_in_chain(self.tick["gt"], [self.tick[k] for k in CHAIN], self.lag)
         if found is None:
+            self._seen, self._streak = None, 0
             return None
         i, behind = found
         node, last = PRODUCERS[CHAIN[i]], self.tick[CHAIN[i]]
+        self._streak = self._streak + 1 if self._seen == (node, last) else 1
+        self._seen = (node, last)
+        if self._streak < self.confirm:
+            return None
         seen = self.stalled.setdefault(node, {"last_tick": last, "lag_ticks": 0})
         seen["last_tick"], seen["lag_ticks"] = last, max(seen["lag_ticks"], behind)
         return node, last

@@ -762,6 +762,10 @@ def _run_metrics(obs: _Observer, plan: FootstepPlan, walk_start: float, controll
         m["note"] = "--no-metrics: only the ground truth was observed"
         return m, None
     ticks = np.flatnonzero(obs.complete(end))
+    # the steps the controllers ran: up to the last tick with all rows, not the ground
+    # truth's end (a node that stalled for good walked no further)
+    m["steps_completed"] = GaitSchedule(plan).steps_completed(
+        int(ticks[-1]) * TICK - walk_start) if ticks.size else 0
     log = None
     if ticks.size:
         log = log_from_rows(plan, walk_start, obs.rows_of(ticks), int(ticks.size), robot)
@@ -771,9 +775,6 @@ def _run_metrics(obs: _Observer, plan: FootstepPlan, walk_start: float, controll
             m["note"] = str(exc)
         else:
             m.update({k: v for k, v in cp.items() if k not in m})
-            # the steps the controllers ran: up to the last tick with all rows, not the
-            # ground truth's end (a node that stalled for good walked no further)
-            m["steps_completed"] = cp["steps_completed"]
     return m, log
 
 
