@@ -165,7 +165,7 @@ PLAN_LEVEL = {
     "unknown plan key": (lambda d: d["plan"].update(speed=1.0), "speed"),
     "unknown top key": (lambda d: d.update(other=1), "other"),
     "initial crossing": (lambda d: d["plan"]["initial"]["left"].update(y=-0.2), "left.y"),
-    "initial unknown": (lambda d: d["plan"]["initial"]["right"].update(z=0.0), "z"),
+    "initial unknown": (lambda d: d["plan"]["initial"]["right"].update(height=0.0), "height"),
     "steps not list": (lambda d: d["plan"].update(steps={"a": 1}), "steps"),
 }
 

@@ -14,6 +14,11 @@ profile holds dz_0, after the last one the last dz; no knots is the constant 0.
 
 The CP reference (section II-B, eqs 7-10) uses the mean height of each of its segments; the
 extended CP law (section III, eq. 13) sees the actual z, z_ddot. Pure: math only.
+
+On terrain the offset is taken above the support height h(t) [m] that follows the plan's
+footholds (:func:`cp_walking.core.plan.footsteps.support_height_knots`, itself a profile of
+this kind): the CoM height in the world is z0 + h(t) + dz(t) (:class:`PlannedHeight`), its
+height above the footholds z0 + dz(t). On the flat floor h = 0 and both are z0 + dz(t).
 """
 
 from __future__ import annotations
@@ -142,3 +147,26 @@ class ComHeightProfile:
     def peak_accel(self) -> float:
         """Peak |dz_ddot| [m/s^2] over the whole profile (0 for fewer than two knots)."""
         return max((self.segment_peak_accel(k) for k in range(len(self._t) - 1)), default=0.0)
+
+
+@dataclass(frozen=True)
+class PlannedHeight:
+    """The planned CoM height in the world, z0 + h(t) + dz(t): ``support`` h(t) [m], the
+    height of the footholds the CoM follows, and ``offset`` dz(t) [m] above it (the plan's
+    ``com_height`` knots)."""
+
+    support: ComHeightProfile
+    offset: ComHeightProfile
+
+    def sample(self, t: float) -> tuple[float, float, float]:
+        """(h + dz [m], its rate [m/s], its acceleration [m/s^2]) at plan time ``t`` [s];
+        exactly ``offset.sample(t)`` when the support is flat (no knots)."""
+        if not self.support:
+            return self.offset.sample(t)
+        h, hd, hdd = self.support.sample(t)
+        dz, dzd, dzdd = self.offset.sample(t)
+        return h + dz, hd + dzd, hdd + dzdd
+
+    def world_offset(self, t: float) -> float:
+        """h(t) + dz(t) [m]: the CoM height in the world minus z0."""
+        return self.sample(t)[0]

@@ -25,6 +25,13 @@ Each step moves the swing foot ``side`` to the world pose (x, y, yaw) during a s
 phase of ``duration`` s; the other foot is the stance foot. Step indices in error messages are
 0-based positions in ``steps``.
 
+3D footholds (stairs, slopes, rough ground): each step and each initial foot may also give
+``z`` [m] (sole centre height), ``roll`` and ``pitch`` [rad] (sole rotation
+Rz(yaw) Ry(pitch) Rx(roll); a sole on a slope rising at angle a along its forward axis has
+pitch = -a), each 0 when omitted, the flat floor: a plan without them is the plan it was
+before. By default the CoM keeps its height above the stance foothold
+(:func:`support_height_knots`; ``com_height`` then offsets it from there).
+
 ``com_height`` (optional, default empty) is a list of knots {t, dz} (exactly these keys): plan
 time t [s] and CoM offset dz [m] from the robot's nominal CoM height; between knots dz follows
 a quintic smoothstep (zero velocity and acceleration at the knots), before the first knot it
@@ -43,11 +50,17 @@ position relative to the stance foot, rotated by minus the stance yaw):
 * lateral distance ``min_lateral <= |dy| <= max_lateral``;
 * heading change per step ``|yaw - stance yaw| <= max_dyaw`` (wrapped to [-pi, pi)).
 
+* step height ``|z - stance z| <= max_step_height`` and the reach in 3D
+  ``|(dx, z - stance z)| <= max_dx``; foothold inclination acos(cos(roll) cos(pitch))
+  ``<= max_incline``;
+
 The same rules apply to the initial feet (the right foot being the reference).
 
 Height profile rules: t and dz finite, t >= 0 and strictly increasing,
 ``min_com_dz <= dz <= max_com_dz``, and between consecutive knots the peak vertical acceleration
-10 sqrt(3)/3 |dz_{k+1} - dz_k| / (t_{k+1} - t_k)^2 <= ``max_com_accel``.
+10 sqrt(3)/3 |dz_{k+1} - dz_k| / (t_{k+1} - t_k)^2 <= ``max_com_accel``; the same bound holds
+for every segment of the support height the CoM follows (the error names the step whose
+foothold causes it), and for the sum of the two profiles' peaks.
 """
 
 from __future__ import annotations
@@ -61,11 +74,19 @@ from typing import Any
 import yaml
 
 from cp_walking.core.errors import PlanError
-from cp_walking.core.plan.com_height import ComHeightKnot, ComHeightProfile, segment_peak_accel
+from cp_walking.core.plan.com_height import (
+    ComHeightKnot,
+    ComHeightProfile,
+    PlannedHeight,
+    segment_peak_accel,
+)
 
 SIDES = ("left", "right")
 _POSE_FIELDS = ("x", "y", "yaw")
 _STEP_FIELDS = ("side", "x", "y", "yaw", "duration")
+#: optional fields of a foothold (initial foot or step), 0 when omitted: the flat floor
+_POSE_3D_FIELDS = ("z", "roll", "pitch")
+_STEP_NUMBERS = ("x", "y", "yaw", "z", "roll", "pitch")
 _PLAN_FIELDS = ("initial", "t_init", "t_final", "steps")
 _KNOT_FIELDS = ("t", "dz")
 _OPTIONAL_PLAN_FIELDS = ("double_support", "com_height")
@@ -96,27 +117,41 @@ def _err(where: Where, field_name: str, msg: str) -> PlanError:
 
 @dataclass(frozen=True)
 class FootPose:
-    """Planar foot pose: sole centre (x, y) [m] and yaw [rad] in the world frame."""
+    """Foothold: sole centre (x, y, z) [m] and orientation yaw, pitch, roll [rad] in the world
+    frame (sole rotation R = Rz(yaw) Ry(pitch) Rx(roll)); z, roll and pitch default to 0, the
+    flat floor."""
 
     x: float
     y: float
     yaw: float = 0.0
+    z: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+
+    @property
+    def inclination(self) -> float:
+        """Angle between the sole normal and the vertical [rad]: acos(cos(roll) cos(pitch))."""
+        return sole_inclination(self.roll, self.pitch)
 
 
 @dataclass(frozen=True)
 class Footstep:
-    """Swing foot ``side`` moves to (x, y, yaw) [m, m, rad] during ``duration`` [s]."""
+    """Swing foot ``side`` moves to the foothold (x, y, z) [m], yaw, roll, pitch [rad] during
+    ``duration`` [s] (z, roll, pitch default to 0: the flat floor; see :class:`FootPose`)."""
 
     side: str
     x: float
     y: float
     yaw: float
     duration: float
+    z: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
 
     @property
     def pose(self) -> FootPose:
-        """Target pose of the swing foot."""
-        return FootPose(self.x, self.y, self.yaw)
+        """Target foothold of the swing foot."""
+        return FootPose(self.x, self.y, self.yaw, self.z, self.roll, self.pitch)
 
 
 @dataclass(frozen=True)
@@ -142,8 +177,19 @@ class FootstepPlan:
         object.__setattr__(self, "com_height", tuple(self.com_height))
 
     def com_height_profile(self) -> ComHeightProfile:
-        """The CoM offset dz(t) [m] of ``com_height`` (:mod:`cp_walking.core.plan.com_height`)."""
+        """The CoM offset dz(t) [m] of ``com_height`` (:mod:`cp_walking.core.plan.com_height`)
+        above the support height: z0 + dz(t) is the CoM height above the footholds (the
+        height of the LIP and of omega)."""
         return ComHeightProfile(self.com_height)
+
+    def support_height_profile(self) -> ComHeightProfile:
+        """The support height h(t) [m] the CoM follows by default (:func:`support_height_knots`;
+        no knots, h = 0, on the flat floor)."""
+        return ComHeightProfile(support_height_knots(self))
+
+    def planned_height(self) -> PlannedHeight:
+        """The planned CoM height in the world, z0 + h(t) + dz(t) (:class:`PlannedHeight`)."""
+        return PlannedHeight(self.support_height_profile(), self.com_height_profile())
 
     @property
     def duration(self) -> float:
@@ -174,6 +220,19 @@ class ReachLimits:
     vertical ground force is m (g + z_ddot): 3 m/s^2 keeps it within 0.7-1.3 m g, i.e. far from
     0 (the feet stay loaded and the ZMP defined), and omega = sqrt((g + z_ddot) / z) of the
     extended law (13) within -17 % / +14 % of its static value.
+
+    max_step_height [m]: largest |z| of a foothold relative to the stance foothold. Measured
+    with :class:`leg_ik.ClosedFormIK` on the biped (README "Terrain"): in double support at
+    touch-down of a 0.30 m step, CoM 5 cm below nominal above the mean support height, the
+    landing foot is reachable up to +0.21 / -0.18 m with the CoM halfway between the feet and
+    up to +0.19 / -0.14 m with it anywhere from 0.3 to 0.7 of the way (beyond, a knee is
+    straight); at the nominal height only +-0.03 m. 0.15 m is the stairs the issue asks for,
+    within the halfway range both ways.
+    max_incline [rad]: largest angle between a foothold's sole normal and the vertical. An
+    inclined sole turns the ankle joints by up to that angle; in flat 0.30 m steps the ankle
+    joints keep >= 0.475 rad to their limits (same scan), and 0.30 rad leaves 0.17 rad of it.
+    The reach in 3D: the distance |(dx, dz)| in the stance foot's sagittal plane (dz the
+    foothold height difference) must stay within ``max_dx`` (flat: |dx|, as before).
     """
 
     max_dx: float = 0.45
@@ -185,6 +244,8 @@ class ReachLimits:
     min_com_dz: float = -0.10
     max_com_dz: float = 0.02
     max_com_accel: float = 3.0
+    max_step_height: float = 0.15
+    max_incline: float = 0.30
 
 
 DEFAULT_LIMITS = ReachLimits()
@@ -200,11 +261,39 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def sole_inclination(roll: float, pitch: float) -> float:
+    """Angle [rad] between the normal of a sole rotated by Ry(pitch) Rx(roll) and the
+    vertical: acos(cos(roll) cos(pitch)) (yaw does not tilt it)."""
+    return math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+
+
 def relative_pose(stance: FootPose, target: FootPose) -> tuple[float, float, float]:
     """(dx, dy, dyaw) of ``target`` in the frame of ``stance`` [m, m, rad]."""
     c, s = math.cos(stance.yaw), math.sin(stance.yaw)
     ex, ey = target.x - stance.x, target.y - stance.y
     return c * ex + s * ey, -s * ex + c * ey, wrap_angle(target.yaw - stance.yaw)
+
+
+def support_height_knots(plan: FootstepPlan) -> tuple[ComHeightKnot, ...]:
+    """Knots (t [s], h [m]) of the support height that the CoM follows by default: the mean
+    initial foothold height at t = 0; the stance foothold's z at the middle of each step's
+    single support (t_k + duration_k / 2, t_k the step's switch time); the mean of the final
+    footholds half way through ``t_final``. Between knots the quintic of
+    :mod:`~cp_walking.core.plan.com_height`, so each change of height spans the double support
+    of its step switch. Empty (h = 0 throughout) when every foothold has z = 0."""
+    feet = {"left": plan.initial_left, "right": plan.initial_right}
+    if all(s.z == 0.0 for s in plan.steps) and feet["left"].z == 0.0 == feet["right"].z:
+        return ()
+    knots = [ComHeightKnot(0.0, 0.5 * (feet["left"].z + feet["right"].z))]
+    t = plan.t_init
+    for step in plan.steps:
+        knots.append(ComHeightKnot(t + 0.5 * step.duration, feet[other_side(step.side)].z))
+        feet[step.side] = step.pose
+        t += step.duration
+    if plan.steps:
+        knots.append(ComHeightKnot(t + 0.5 * plan.t_final,
+                                   0.5 * (feet["left"].z + feet["right"].z)))
+    return tuple(knots)
 
 
 def feet_before_steps(plan: FootstepPlan) -> list[dict[str, FootPose]]:
@@ -237,9 +326,10 @@ def _check_positive(where: Where, name: str, value: Any) -> float:
 
 
 def _check_placement(where: int | str, side: str, stance: FootPose, target: FootPose,
-                     lim: ReachLimits, names: tuple[str, str, str]) -> None:
-    """Reach/crossing/overlap/yaw rules for foot ``side`` at ``target`` next to ``stance``."""
-    fx, fy, fyaw = names
+                     lim: ReachLimits, names: tuple[str, str, str, str]) -> None:
+    """Reach (3D), crossing, overlap, yaw and step-height rules for foot ``side`` at
+    ``target`` next to ``stance``; ``names``: the fields x, y, yaw, z to name in errors."""
+    fx, fy, fyaw, fz = names
     dx, dy, dyaw = relative_pose(stance, target)
     lateral = dy if side == "left" else -dy  # > 0 on the correct side
     if abs(dyaw) > lim.max_dyaw:
@@ -248,6 +338,15 @@ def _check_placement(where: int | str, side: str, stance: FootPose, target: Foot
     if abs(dx) > lim.max_dx:
         raise _err(where, fx, f"beyond reach: |dx| = {abs(dx):.3f} m in the stance frame "
                    f"exceeds {lim.max_dx} m")
+    dz = target.z - stance.z
+    if dz != 0.0:
+        if abs(dz) > lim.max_step_height:
+            raise _err(where, fz, f"step height {dz:+.3f} m relative to the stance foothold "
+                       f"exceeds the robot's limit of {lim.max_step_height} m")
+        reach = math.hypot(dx, dz)
+        if reach > lim.max_dx:
+            raise _err(where, fz, f"beyond reach in 3D: |(dx, dz)| = {reach:.3f} m in the "
+                       f"stance frame exceeds {lim.max_dx} m")
     if lateral <= 0.0:
         raise _err(where, fy, f"feet crossing: {side} foot is {lateral:.3f} m on the wrong "
                    "side of the stance foot")
@@ -261,6 +360,17 @@ def _check_placement(where: int | str, side: str, stance: FootPose, target: Foot
     if lateral > lim.max_lateral:
         raise _err(where, fy, f"beyond reach: lateral distance {lateral:.3f} m exceeds "
                    f"{lim.max_lateral} m")
+
+
+def _check_incline(where: int | str, prefix: str, pose: FootPose, lim: ReachLimits) -> None:
+    """The foothold's sole normal within ``max_incline`` of the vertical (field pitch, or roll
+    if the roll alone is too steep)."""
+    tilt = pose.inclination
+    if tilt > lim.max_incline:
+        name = "roll" if abs(pose.roll) > lim.max_incline else "pitch"
+        raise _err(where, prefix + name, f"foothold inclined {tilt:.3f} rad (roll "
+                   f"{pose.roll:.3f}, pitch {pose.pitch:.3f}) exceeds the robot's limit of "
+                   f"{lim.max_incline} rad")
 
 
 def _check_com_height(knots: tuple[ComHeightKnot, ...], lim: ReachLimits) -> None:
@@ -290,12 +400,13 @@ def _check_com_height(knots: tuple[ComHeightKnot, ...], lim: ReachLimits) -> Non
 def validate_plan(plan: FootstepPlan, limits: ReachLimits = DEFAULT_LIMITS) -> FootstepPlan:
     """Check every rule of the module docstring; return ``plan`` or raise :class:`PlanError`."""
     for side, pose in (("left", plan.initial_left), ("right", plan.initial_right)):
-        for name in _POSE_FIELDS:
+        for name in _POSE_FIELDS + _POSE_3D_FIELDS:
             _check_number("initial", f"{side}.{name}", getattr(pose, name))
+        _check_incline("initial", f"{side}.", pose, limits)
     _check_positive("plan", "t_init", plan.t_init)
     _check_positive("plan", "t_final", plan.t_final)
     _check_placement("initial", "left", plan.initial_right, plan.initial_left, limits,
-                     ("left.x", "left.y", "left.yaw"))
+                     ("left.x", "left.y", "left.yaw", "left.z"))
     feet = {"left": plan.initial_left, "right": plan.initial_right}
     prev_side: str | None = None
     for i, step in enumerate(plan.steps):
@@ -303,11 +414,12 @@ def validate_plan(plan: FootstepPlan, limits: ReachLimits = DEFAULT_LIMITS) -> F
             raise _err(i, "side", f"must be 'left' or 'right', got {step.side!r}")
         if step.side == prev_side:
             raise _err(i, "side", f"sides must alternate, got {step.side!r} twice in a row")
-        for name in ("x", "y", "yaw"):
+        for name in _STEP_NUMBERS:
             _check_number(i, name, getattr(step, name))
         _check_positive(i, "duration", step.duration)
+        _check_incline(i, "", step.pose, limits)
         _check_placement(i, step.side, feet[other_side(step.side)], step.pose, limits,
-                         ("x", "y", "yaw"))
+                         ("x", "y", "yaw", "z"))
         feet[step.side] = step.pose
         prev_side = step.side
     ds = _check_number("plan", "double_support", plan.double_support)
@@ -316,35 +428,63 @@ def validate_plan(plan: FootstepPlan, limits: ReachLimits = DEFAULT_LIMITS) -> F
         raise _err("plan", "double_support", f"must be in [0, {shortest:g}) s (below every "
                    f"step duration and twice t_init and t_final), got {ds!r}")
     _check_com_height(plan.com_height, limits)
+    _check_support_height(plan, limits)
     return plan
+
+
+def _check_support_height(plan: FootstepPlan, lim: ReachLimits) -> None:
+    """The CoM following the footholds stays within ``max_com_accel``, together with the
+    ``com_height`` knots (the sum of both peaks; nothing to check on the flat floor)."""
+    knots = support_height_knots(plan)
+    support = ComHeightProfile(knots)
+    for k in range(len(knots) - 1):
+        acc = support.segment_peak_accel(k)
+        if acc > lim.max_com_accel:
+            # segment k leads to the stance of step k (knot k + 1), which step k - 1 placed
+            step = min(max(k - 1, 0), len(plan.steps) - 1)
+            raise _err(step, "z", f"the CoM following the footholds from t = "
+                       f"{knots[k].t:g} s to {knots[k + 1].t:g} s (height {knots[k].dz:+.3f} "
+                       f"-> {knots[k + 1].dz:+.3f} m) needs a peak vertical acceleration of "
+                       f"{acc:.3f} m/s^2, above {lim.max_com_accel} m/s^2 (lengthen the steps "
+                       "or lower the step height)")
+    total = support.peak_accel() + ComHeightProfile(plan.com_height).peak_accel()
+    if knots and total > lim.max_com_accel:
+        raise _err("plan", "com_height", f"the knots' and the footholds' peak vertical "
+                   f"accelerations add up to {total:.3f} m/s^2, above {lim.max_com_accel} "
+                   "m/s^2")
 
 
 # ---------------------------------------------------------------- dict / YAML
 
 
-def _check_keys(where: Where, d: Any, allowed: tuple[str, ...], what: str) -> None:
+def _check_keys(where: Where, d: Any, required: tuple[str, ...], what: str,
+                optional: tuple[str, ...] = ()) -> None:
     if not isinstance(d, Mapping):
         raise _err(where, what, f"must be a mapping, got {type(d).__name__}")
+    allowed = required + optional
     for key in d:
         if key not in allowed:
             raise _err(where, str(key), f"unknown field (allowed: {', '.join(allowed)})")
-    for key in allowed:
+    for key in required:
         if key not in d:
             raise _err(where, key, "missing field")
 
 
 def _pose_from_dict(side: str, d: Any) -> FootPose:
-    _check_keys("initial", d, _POSE_FIELDS, side)
-    return FootPose(*(_check_number("initial", f"{side}.{k}", d[k]) for k in _POSE_FIELDS))
+    _check_keys("initial", d, _POSE_FIELDS, side, _POSE_3D_FIELDS)
+    return FootPose(*(_check_number("initial", f"{side}.{k}", d.get(k, 0.0))
+                      for k in _POSE_FIELDS + _POSE_3D_FIELDS))
 
 
 def _step_from_dict(i: int, d: Any) -> Footstep:
-    _check_keys(i, d, _STEP_FIELDS, "step")
+    _check_keys(i, d, _STEP_FIELDS, "step", _POSE_3D_FIELDS)
     side = d["side"]
     if side not in SIDES:
         raise _err(i, "side", f"must be 'left' or 'right', got {side!r}")
     x, y, yaw = (_check_number(i, k, d[k]) for k in ("x", "y", "yaw"))
-    return Footstep(side, x, y, yaw, _check_number(i, "duration", d["duration"]))
+    z, roll, pitch = (_check_number(i, k, d.get(k, 0.0)) for k in _POSE_3D_FIELDS)
+    return Footstep(side, x, y, yaw, _check_number(i, "duration", d["duration"]), z, roll,
+                    pitch)
 
 
 def _knots_from_list(raw: Any) -> tuple[ComHeightKnot, ...]:
@@ -386,13 +526,20 @@ def plan_from_dict(d: Any, limits: ReachLimits = DEFAULT_LIMITS) -> FootstepPlan
     return validate_plan(plan, limits)
 
 
+def _pose_3d(p: FootPose | Footstep) -> dict[str, float]:
+    """{z, roll, pitch} of a foothold, or {} on the flat floor (all three 0)."""
+    vals = {k: float(getattr(p, k)) for k in _POSE_3D_FIELDS}
+    return vals if any(vals.values()) else {}
+
+
 def _pose_to_dict(p: FootPose) -> dict[str, float]:
-    return {"x": float(p.x), "y": float(p.y), "yaw": float(p.yaw)}
+    return {"x": float(p.x), "y": float(p.y), "yaw": float(p.yaw), **_pose_3d(p)}
 
 
 def plan_to_dict(plan: FootstepPlan) -> dict[str, Any]:
     """Inverse of :func:`plan_from_dict` (plain Python floats/strings, YAML/JSON ready);
-    ``com_height`` only if the plan has knots."""
+    ``com_height`` only if the plan has knots, a foothold's z, roll, pitch only if one of them
+    is not 0 (a flat plan's dict is the same as before 3D footholds)."""
     d = {"plan": {
         "initial": {"left": _pose_to_dict(plan.initial_left),
                     "right": _pose_to_dict(plan.initial_right)},
@@ -400,7 +547,7 @@ def plan_to_dict(plan: FootstepPlan) -> dict[str, Any]:
         "t_final": float(plan.t_final),
         "double_support": float(plan.double_support),
         "steps": [{"side": s.side, "x": float(s.x), "y": float(s.y), "yaw": float(s.yaw),
-                   "duration": float(s.duration)} for s in plan.steps],
+                   "duration": float(s.duration), **_pose_3d(s)} for s in plan.steps],
     }}
     if plan.com_height:
         d["plan"]["com_height"] = [{"t": float(k.t), "dz": float(k.dz)}

@@ -65,7 +65,7 @@ class GaitSchedule:
         t = plan.t_init
         for i, step in enumerate(plan.steps):
             other = "right" if step.side == "left" else "left"
-            target = FootPose(step.x, step.y, step.yaw)
+            target = step.pose
             timings.append(StepTiming(i, step.side, t, step.duration, feet[step.side], target,
                                       feet[other]))
             feet[step.side] = target

@@ -18,6 +18,7 @@ robot:
   encoders: {position: "{joint}_pos", velocity: "{joint}_vel"}
   # footsteps.ReachLimits (the defaults there are this robot's, measured as its docstring says)
   reach: {max_dx: 0.45, min_lateral: 0.12, max_lateral: 0.40, max_dyaw: 0.6,
-          min_com_dz: -0.10, max_com_dz: 0.02, max_com_accel: 3.0}
+          min_com_dz: -0.10, max_com_dz: 0.02, max_com_accel: 3.0, max_step_height: 0.15,
+          max_incline: 0.30}
   # the config file's values are this robot's: no per-robot parameters
   parameters: {}
