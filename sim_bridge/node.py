@@ -132,7 +132,7 @@ class SimBridgeNode(GraphNode):
 
     def on_plan(self, plan: FootstepPlan) -> None:
         q0 = initial_configuration(self.robot_model, plan)
-        self.sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
+        self.sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0), plan.initial_height)
         # lockstep steps on the tick's own command, or holds it on a timeout: no extrapolation,
         # unless the control runs slower than the physics (then as in real time, in between)
         self._period = control_period(self.params["control_rate"], "sim_bridge")

@@ -16,10 +16,12 @@ from numpy.typing import NDArray
 
 from cp_walking.core.errors import InputError, RobotModelError
 from cp_walking.core.model.robot_model import robot_description
+from cp_walking.core.terrain.world import World, load_world
 from cp_walking.description import JOINT_NAMES, SIDES
 from cp_walking.description import MODEL_PATH as DEFAULT_MODEL_PATH
 from cp_walking.description.robot import RobotDescription
 from sim_bridge.model_variant import ModelError, variant_mjcf
+from sim_bridge.terrain import TERRAIN_PREFIX, model_with_world
 
 __all__ = ["DEFAULT_MODEL_PATH", "JOINT_NAMES", "LOADED_SOLE_FORCE", "SIDES", "BipedSim",
            "simulated_robot"]
@@ -60,13 +62,18 @@ class BipedSim:
     """MuJoCo simulation of a biped with name-based, preallocated accessors."""
 
     def __init__(self, model_path: str | Path | None = None, xml: str | None = None,
-                 robot: RobotDescription | str | None = None) -> None:
+                 robot: RobotDescription | str | None = None,
+                 model: mujoco.MjModel | None = None) -> None:
         """``robot`` (a description, name or YAML path; None: the package's biped) simulated
-        from its MJCF, the MJCF file ``model_path`` or the MJCF text ``xml``, with the names
-        of its YAML."""
+        from its MJCF, the MJCF file ``model_path``, the MJCF text ``xml`` or the compiled
+        ``model`` (with a terrain: :func:`sim_bridge.terrain.model_with_world`), with the
+        names of its YAML."""
         desc = self.robot = robot_description(robot)
-        self.model = (mujoco.MjModel.from_xml_string(xml) if xml is not None
-                      else mujoco.MjModel.from_xml_path(str(model_path or desc.model_path)))
+        if model is not None:
+            self.model = model
+        else:
+            self.model = (mujoco.MjModel.from_xml_string(xml) if xml is not None
+                          else mujoco.MjModel.from_xml_path(str(model_path or desc.model_path)))
         self.data = mujoco.MjData(self.model)
         m = self.model
         J = mujoco.mjtObj
@@ -94,6 +101,10 @@ class BipedSim:
         self._may_touch_floor = frozenset(self._sole_geom.values())
         if self._floor != 0:
             raise RobotModelError("the floor must be the first geom")
+        #: the ground: the floor and the terrain's geoms (:mod:`sim_bridge.terrain`)
+        self._ground = frozenset([self._floor] + [
+            g for g in range(m.ngeom) if m.geom(g).name.startswith(TERRAIN_PREFIX)])
+        self._ground_ids = np.array(sorted(self._ground))
         # subtree CoM of the pelvis = whole robot (world body excluded)
         self.total_mass = float(m.body_subtreemass[self._base_body])
         self._cf = np.zeros(6)
@@ -114,9 +125,11 @@ class BipedSim:
 
     # --- stepping ---------------------------------------------------------------------------
     def reset(
-        self, q_joints: NDArray[np.float64], base_xy_yaw: tuple[float, float, float] = (0, 0, 0)
+        self, q_joints: NDArray[np.float64], base_xy_yaw: tuple[float, float, float] = (0, 0, 0),
+        ground_z: float = 0.0,
     ) -> None:
-        """Joints to ``q_joints`` (rad), base level at (x, y, yaw), lowest sole bottom at z=0."""
+        """Joints to ``q_joints`` (rad), base level at (x, y, yaw), lowest sole bottom at
+        z = ``ground_z`` [m] (the initial footholds' height: 0 on the floor)."""
         q = np.asarray(q_joints, dtype=float)
         if q.shape != (12,) or not np.all(np.isfinite(q)):
             raise InputError(f"q_joints must be 12 finite angles, got {q!r}")
@@ -128,7 +141,7 @@ class BipedSim:
         d.qpos[7:19] = q
         mujoco.mj_kinematics(self.model, d)
         lowest = min(self._sole_bottom_z(s) for s in SIDES)
-        d.qpos[2] = -lowest
+        d.qpos[2] = -lowest if ground_z == 0.0 else ground_z - lowest
         d.ctrl[:] = q
         mujoco.mj_forward(self.model, d)
 
@@ -239,11 +252,12 @@ class BipedSim:
         return self.data.site_xpos[i].copy(), self.data.site_xmat[i].reshape(3, 3).copy()
 
     def non_foot_floor_contact(self) -> bool:
-        """True if any robot geom other than the two soles touches the floor (a fall)."""
-        ok, floor = self._may_touch_floor, self._floor
+        """True if any robot geom other than the two soles touches the ground (the floor or
+        the terrain: a fall)."""
+        ok, ground = self._may_touch_floor, self._ground
         # 1 kHz path: a few contacts, plain ints (1 us; boolean-mask numpy took 10 us)
         for a, b in self.data.contact.geom.tolist():  # (ncon, 2) geom ids
-            if (a == floor and b not in ok) or (b == floor and a not in ok):
+            if (a in ground and b not in ok) or (b in ground and a not in ok):
                 return True
         return False
 
@@ -263,11 +277,11 @@ class BipedSim:
         sole flat on the floor has four, one at each corner of its box). A sole is loaded when
         its floor contacts push with more than :data:`LOADED_SOLE_FORCE` [N] in all."""
         d, m = self.data, self.model
-        floor, cf = self._floor, self._cf
+        ground, cf = self._ground, self._cf
         points = dict.fromkeys(self._sole_geom.values(), 0)
         force = dict.fromkeys(self._sole_geom.values(), 0.0)
         for k, (a, b) in enumerate(d.contact.geom.tolist()):
-            g = b if a == floor else a if b == floor else -1
+            g = b if a in ground else a if b in ground else -1
             if g in points:
                 mujoco.mj_contactForce(m, d, k, cf)
                 if cf[0] > 0.0:
@@ -282,12 +296,14 @@ class BipedSim:
         return tilt, edge
 
     def sole_floor_force_truth(self, side: str) -> float:
-        """Sum of the normal contact forces between this sole and the floor (N)."""
+        """Sum of the normal contact forces between this sole and the ground (N)."""
         d = self.data
         g = self._sole_geom[side]
         total = 0.0
         pairs = d.contact.geom
-        for k in np.flatnonzero((pairs.min(axis=1) == self._floor) & (pairs.max(axis=1) == g)):
+        # the ground's geoms (world body) come before the robot's: the smaller id of a pair
+        for k in np.flatnonzero(np.isin(pairs.min(axis=1), self._ground_ids)
+                                & (pairs.max(axis=1) == g)):
             mujoco.mj_contactForce(self.model, d, int(k), self._cf)
             total += float(self._cf[0])
         return total
@@ -297,11 +313,17 @@ def simulated_robot(params: Mapping[str, Any],
                     robot: RobotDescription | str | None = None) -> BipedSim:
     """The simulated ``robot`` (None: the package's biped) of the validated ``sim_bridge``
     parameters: its MJCF, or the variant with the model error of
-    :mod:`sim_bridge.model_variant`."""
+    :mod:`sim_bridge.model_variant`, with the terrain of the world file ``world`` (if one is
+    given: :mod:`sim_bridge.terrain`; WorldError naming the file and the field)."""
     desc = robot_description(robot)
     error = ModelError.from_params(params)
+    world = load_world(params["world"]) if params.get("world") else World()
     if error.is_identity:
-        return BipedSim(robot=desc)
+        if not world.terrain:
+            return BipedSim(robot=desc)
+        return BipedSim(robot=desc, model=model_with_world(world, desc.model_path))
     xml = variant_mjcf(error, desc.model_path, desc.base_body, desc.torso_body,
                        tuple(desc.feet[s].sole_body for s in SIDES))
-    return BipedSim(xml=xml, robot=desc)
+    if not world.terrain:
+        return BipedSim(xml=xml, robot=desc)
+    return BipedSim(robot=desc, model=model_with_world(world, xml=xml))

@@ -8,6 +8,8 @@
 rates with Wilson intervals, resumable (see ``cp_walking.app.campaign``).
 ``cp-walking push-test``: the largest survived push impulse per direction, law and step
 adjustment, by bisection (see ``cp_walking.app.push_test``).
+``cp-walking terrain``: a world with stairs, a slope or blocks, and a plan walking it (see
+``cp_walking.app.terrain_cli``).
 """
 
 from __future__ import annotations
@@ -54,6 +56,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"cp-walking simulate: bad plan {args.plan} for the robot {args.robot}: {exc}",
               file=sys.stderr)
         return 2
+    overrides = None
+    if args.world:
+        from cp_walking.core.terrain.world import WorldError, load_world
+
+        try:
+            load_world(args.world)  # checked before any walk: a bad file exits 2 at once
+        except (WorldError, OSError) as exc:
+            print(f"cp-walking simulate: bad world {args.world}: {exc}", file=sys.stderr)
+            return 2
+        overrides = {"sim_bridge": {"world": str(Path(args.world).resolve())}}
     controllers = ["lip", "extended"] if args.controller == "both" else [args.controller]
     results, logs, recorders = [], {}, {}
     push_ticks: tuple = ()
@@ -62,7 +74,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         recorder = recorders[name] = video.QposRecorder(video_opts.fps) if video_opts else None
         try:
             res = run_walk(plan, name, args.params, frame_hook=recorder, pushes=pushes,
-                           robot=args.robot)
+                           robot=args.robot, overrides=overrides)
         except PushError as exc:
             print(f"cp-walking simulate: {exc}", file=sys.stderr)
             return 2
@@ -85,7 +97,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                   f"{d['message']}; ground truth: "
                   + ("no fall within the run" if gt is None else f"fell at {gt:.3f} s"),
                   file=sys.stderr)
-    print(f"plan: {args.plan} ({len(plan.steps)} steps)")
+    print(f"plan: {args.plan} ({len(plan.steps)} steps)"
+          + (f", world: {args.world}" if args.world else ""))
     print_table(results)
     if args.metrics:
         out = results[0] if len(results) == 1 else {"runs": results}
@@ -122,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--controller", choices=("lip", "extended", "both"), default="both")
     sim.add_argument("--params", default=str(DEFAULT_PARAMS_FILE), help="parameters YAML")
     add_robot_argument(sim)
+    sim.add_argument("--world", metavar="W.yaml", help="world file: the terrain built into the "
+                     "simulated model (the controller sees it only through the plan's "
+                     "footholds); default the flat floor")
     sim.add_argument("--metrics", help="write the metrics JSON here")
     sim.add_argument("--plot", help="write a Fig. 7-style PNG here")
     from cp_walking.app.evaluation.video import add_video_arguments
@@ -148,11 +164,15 @@ def build_parser() -> argparse.ArgumentParser:
     from cp_walking.app.push_test import add_parser as add_push_test_parser
 
     add_push_test_parser(sub)
+    from cp_walking.app.terrain_cli import add_parser as add_terrain_parser
+
+    add_terrain_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)[1:]  # after the command name
     return int(args.func(args))
 
 

@@ -133,7 +133,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     fall_height = sim_p["fall_height"]
     sim = simulated_robot(sim_p, stages.robot.description)
     q0 = stages.q_full_init
-    sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0))
+    sim.reset(q0[7:], (float(q0[0]), float(q0[1]), 0.0), plan.initial_height)
     dt = sim.timestep
     start = stages.cp.config.walk_start_time
     schedule = PushSchedule(resolve_pushes(pushes, dt, stages.whole_body.schedule, start))

@@ -87,6 +87,9 @@ _STEP_FIELDS = ("side", "x", "y", "yaw", "duration")
 #: optional fields of a foothold (initial foot or step), 0 when omitted: the flat floor
 _POSE_3D_FIELDS = ("z", "roll", "pitch")
 _STEP_NUMBERS = ("x", "y", "yaw", "z", "roll", "pitch")
+#: [m, rad] rounding allowance of the 3D limits: footholds computed as i * rise or from a
+#: slope's tan land within 1e-15 of the limit they were made for
+LIMIT_TOLERANCE = 1e-9
 _PLAN_FIELDS = ("initial", "t_init", "t_final", "steps")
 _KNOT_FIELDS = ("t", "dz")
 _OPTIONAL_PLAN_FIELDS = ("double_support", "com_height")
@@ -190,6 +193,11 @@ class FootstepPlan:
     def planned_height(self) -> PlannedHeight:
         """The planned CoM height in the world, z0 + h(t) + dz(t) (:class:`PlannedHeight`)."""
         return PlannedHeight(self.support_height_profile(), self.com_height_profile())
+
+    @property
+    def initial_height(self) -> float:
+        """Mean z of the initial feet [m]: the ground the robot starts on (0 on the floor)."""
+        return 0.5 * (self.initial_left.z + self.initial_right.z)
 
     @property
     def duration(self) -> float:
@@ -340,11 +348,11 @@ def _check_placement(where: int | str, side: str, stance: FootPose, target: Foot
                    f"exceeds {lim.max_dx} m")
     dz = target.z - stance.z
     if dz != 0.0:
-        if abs(dz) > lim.max_step_height:
+        if abs(dz) > lim.max_step_height + LIMIT_TOLERANCE:
             raise _err(where, fz, f"step height {dz:+.3f} m relative to the stance foothold "
                        f"exceeds the robot's limit of {lim.max_step_height} m")
         reach = math.hypot(dx, dz)
-        if reach > lim.max_dx:
+        if reach > lim.max_dx + LIMIT_TOLERANCE:
             raise _err(where, fz, f"beyond reach in 3D: |(dx, dz)| = {reach:.3f} m in the "
                        f"stance frame exceeds {lim.max_dx} m")
     if lateral <= 0.0:
@@ -366,7 +374,7 @@ def _check_incline(where: int | str, prefix: str, pose: FootPose, lim: ReachLimi
     """The foothold's sole normal within ``max_incline`` of the vertical (field pitch, or roll
     if the roll alone is too steep)."""
     tilt = pose.inclination
-    if tilt > lim.max_incline:
+    if tilt > lim.max_incline + LIMIT_TOLERANCE:
         name = "roll" if abs(pose.roll) > lim.max_incline else "pitch"
         raise _err(where, prefix + name, f"foothold inclined {tilt:.3f} rad (roll "
                    f"{pose.roll:.3f}, pitch {pose.pitch:.3f}) exceeds the robot's limit of "

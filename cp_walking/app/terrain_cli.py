@@ -1,0 +1,90 @@
+"""``cp-walking terrain stairs|slope|blocks ... --out DIR``: a world and a plan walking it.
+
+Writes ``DIR/world.yaml`` (:mod:`cp_walking.core.terrain.world`) and ``DIR/plan.yaml`` (the
+footholds on the terrain, :mod:`cp_walking.core.terrain.generate`), both headed by the
+command that made them; walk them with ``cp-walking simulate --world DIR/world.yaml --plan
+DIR/plan.yaml``. A plan the robot cannot walk (a step too high or too long for its reach
+limits, a tread too short for the sole) exits 2 with one line naming the step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import sys
+from pathlib import Path
+
+from cp_walking.core.errors import PlanError, RobotModelError
+from cp_walking.core.plan.footsteps import FootstepPlan, dump_plan
+from cp_walking.core.terrain import generate
+from cp_walking.core.terrain.world import World, WorldError, dump_world
+
+
+def _generate(args: argparse.Namespace) -> tuple[World, FootstepPlan]:
+    from cp_walking.core.model.robot_model import RobotModel
+
+    limits = RobotModel.load(args.robot).reach_limits()
+    if args.kind == "stairs":
+        return generate.stairs(args.rise, args.run, args.count, args.down, limits=limits)
+    if args.kind == "slope":
+        return generate.slope(math.radians(args.angle), args.length, args.down,
+                              step_length=args.step_length, limits=limits)
+    return generate.blocks(args.height, args.seed, size=args.size, length=args.length,
+                           limits=limits)
+
+
+def cmd_terrain(args: argparse.Namespace) -> int:
+    try:
+        world, plan = _generate(args)
+    except (PlanError, WorldError, RobotModelError, ValueError) as exc:
+        print(f"cp-walking terrain {args.kind}: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        made = "made by: cp-walking terrain " + " ".join(shlex.quote(a) for a in args.argv)
+        (out / "world.yaml").write_text(dump_world(world, made), encoding="utf-8")
+        (out / "plan.yaml").write_text(f"# {made}\n# walk it: cp-walking simulate --world "
+                                       f"{out / 'world.yaml'} --plan {out / 'plan.yaml'}\n"
+                                       + dump_plan(plan), encoding="utf-8")
+    except OSError as exc:
+        print(f"cp-walking terrain {args.kind}: {exc}", file=sys.stderr)
+        return 2
+    zs = [s.z for s in plan.steps]
+    print(f"{out / 'world.yaml'}: {len(world.boxes())} boxes")
+    print(f"{out / 'plan.yaml'}: {len(plan.steps)} steps of {plan.steps[0].duration:g} s, "
+          f"footholds z from {min(zs):+.3f} to {max(zs):+.3f} m, plan {plan.duration:g} s")
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``terrain`` command and its three kinds."""
+    p = sub.add_parser("terrain", help="write a world (stairs, slope, blocks) and a plan "
+                       "walking it")
+    kinds = p.add_subparsers(dest="kind", required=True)
+    st = kinds.add_parser("stairs", help="count stairs of rise x run, up or --down")
+    st.add_argument("--rise", type=float, required=True, help="stair height [m]")
+    st.add_argument("--run", type=float, required=True, help="tread depth [m] = step length")
+    st.add_argument("--count", type=int, required=True, help="number of stairs")
+    sl = kinds.add_parser("slope", help="a ramp of --angle deg over --length m, up or --down")
+    sl.add_argument("--angle", type=float, required=True, help="inclination [deg]")
+    sl.add_argument("--length", type=float, required=True, help="horizontal length [m]")
+    sl.add_argument("--step-length", type=float, default=0.2, help="step length [m] "
+                    "(default 0.2, the paper's)")
+    bl = kinds.add_parser("blocks", help="random blocks, tops in [0, 2 H] (+-H about H)")
+    bl.add_argument("--height", type=float, required=True, help="H [m]: tops vary by +-H")
+    bl.add_argument("--seed", type=int, required=True, help="seed of the block heights")
+    bl.add_argument("--size", type=float, default=0.25, help="block side [m] = step length "
+                    "(default 0.25)")
+    bl.add_argument("--length", type=float, default=2.0, help="length of the block field "
+                    "[m] (default 2.0)")
+    from cp_walking.app.robot_args import add_robot_argument
+
+    for k in (st, sl):
+        k.add_argument("--down", action="store_true", help="start on top and walk down")
+    for k in (st, sl, bl):
+        k.add_argument("--out", required=True, metavar="DIR", help="write DIR/world.yaml and "
+                       "DIR/plan.yaml")
+        add_robot_argument(k)
+        k.set_defaults(func=cmd_terrain)

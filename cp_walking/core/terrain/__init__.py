@@ -1,0 +1,1 @@
+"""Terrain: the world file (features, boxes, surface) and plans with footholds on it."""
