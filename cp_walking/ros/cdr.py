@@ -75,12 +75,14 @@ def header_end(b: bytes) -> tuple[int, int]:
 
 def decode_plan_head(b: bytes) -> tuple[int, int]:
     """(``revision``, number of ``steps``) of a serialized ``cp_walking_msgs/FootstepPlan``,
-    read without parsing the rest: header, ``uint32 revision``, two ``FootPose`` (3 float64
-    each), ``t_init``, ``t_final``, ``double_support`` (float64), then the steps' count."""
+    read without parsing the rest: header, ``uint32 revision``, two ``FootPose`` (6 float64
+    each: x, y, yaw, z, roll, pitch), ``t_init``, ``t_final``, ``double_support`` (float64),
+    then the steps' count. The current layout only (a bag's older plans are converted when
+    read: :func:`cp_walking.ros.bags.reader.iter_raw`)."""
     _, off = header_end(b)
     off = _align(off, 4)
     revision = _u32(b, off)
-    off = _align(off + 4, 8) + 9 * 8  # initial_left, initial_right, t_init, t_final, ds
+    off = _align(off + 4, 8) + 15 * 8  # initial_left, initial_right, t_init, t_final, ds
     return revision, _u32(b, _align(off, 4))
 
 

@@ -86,6 +86,7 @@ def tick_of_seconds(t: float) -> int:
 
 WORLD_FRAME = "world"
 _SIDE_CODES = {"left": 0, "right": 1}  # Footstep.LEFT / Footstep.RIGHT
+_3D = ("z", "roll", "pitch")  # the foothold fields added with the 3D footholds (issue 21)
 
 
 def plan_to_msg(plan: FootstepPlan, stamp_ns: int = 0, revision: int = 0) -> Any:
@@ -101,26 +102,58 @@ def plan_to_msg(plan: FootstepPlan, stamp_ns: int = 0, revision: int = 0) -> Any
     for dst, src in ((msg.initial_left, plan.initial_left),
                      (msg.initial_right, plan.initial_right)):
         dst.x, dst.y, dst.yaw = float(src.x), float(src.y), float(src.yaw)
+        dst.z, dst.roll, dst.pitch = float(src.z), float(src.roll), float(src.pitch)
     msg.t_init, msg.t_final = float(plan.t_init), float(plan.t_final)
     msg.double_support = float(plan.double_support)
     msg.steps = [Footstep(side=_SIDE_CODES[s.side], x=float(s.x), y=float(s.y),
-                          yaw=float(s.yaw), duration=float(s.duration)) for s in plan.steps]
+                          yaw=float(s.yaw), duration=float(s.duration), z=float(s.z),
+                          roll=float(s.roll), pitch=float(s.pitch)) for s in plan.steps]
     msg.com_height = [ComHeightKnot(t=float(k.t), dz=float(k.dz)) for k in plan.com_height]
+    return msg
+
+
+def plan_msg_from_fields(src: Any) -> Any:
+    """A ``cp_walking_msgs/FootstepPlan`` with the fields of ``src``, a plan message of this
+    or an older layout (e.g. a rosbags message decoded with a bag's schema), copied without
+    validation; z, roll, pitch 0 where ``src`` has none."""
+    from cp_walking_msgs.msg import ComHeightKnot, Footstep
+    from cp_walking_msgs.msg import FootstepPlan as PlanMsg
+
+    msg = PlanMsg()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = src.header.stamp.sec, \
+        src.header.stamp.nanosec
+    msg.header.frame_id = src.header.frame_id
+    msg.revision = int(src.revision)
+
+    def fill(dst: Any, p: Any) -> Any:
+        for k in ("x", "y", "yaw", *_3D):
+            setattr(dst, k, float(getattr(p, k, 0.0)))
+        return dst
+
+    fill(msg.initial_left, src.initial_left)
+    fill(msg.initial_right, src.initial_right)
+    msg.t_init, msg.t_final = float(src.t_init), float(src.t_final)
+    msg.double_support = float(src.double_support)
+    msg.steps = [fill(Footstep(side=int(s.side), duration=float(s.duration)), s)
+                 for s in src.steps]
+    msg.com_height = [ComHeightKnot(t=float(k.t), dz=float(k.dz)) for k in src.com_height]
     return msg
 
 
 def plan_from_msg(msg: Any) -> FootstepPlan:
     """The plan of a ``cp_walking_msgs/FootstepPlan``, validated as a plan file is; raises
-    PlanError naming the step (or knot) and field on a bad value (NaN, an unknown side code)."""
+    PlanError naming the step (or knot) and field on a bad value (NaN, an unknown side code).
+    A message of the layout before the 3D footholds (a bag's, decoded with its own schema:
+    :mod:`cp_walking.ros.bags.reader`) has no z, roll, pitch: they are 0."""
     sides = {v: k for k, v in _SIDE_CODES.items()}
 
     def pose(p: Any) -> dict[str, float]:
-        return {"x": p.x, "y": p.y, "yaw": p.yaw}
+        return {"x": p.x, "y": p.y, "yaw": p.yaw, **{k: getattr(p, k, 0.0) for k in _3D}}
 
     d = {"initial": {"left": pose(msg.initial_left), "right": pose(msg.initial_right)},
          "t_init": msg.t_init, "t_final": msg.t_final, "double_support": msg.double_support,
-         "steps": [{"side": sides.get(s.side, f"code {s.side}"), "x": s.x, "y": s.y,
-                    "yaw": s.yaw, "duration": s.duration} for s in msg.steps],
+         "steps": [{"side": sides.get(s.side, f"code {s.side}"), "duration": s.duration,
+                    **pose(s)} for s in msg.steps],
          "com_height": [{"t": k.t, "dz": k.dz} for k in msg.com_height]}
     return plan_from_dict({"plan": d})
 

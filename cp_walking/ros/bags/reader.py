@@ -6,6 +6,13 @@ record) and unknown message types raise :class:`BagError` with a message saying 
 whose recorder was killed (file ends on a record boundary, no footer) opens with
 ``closed=False`` and reads up to its last flushed chunk; :func:`recover` makes such a bag (and
 a truncated one) a closed MCAP that every reader accepts.
+
+Older layouts: a ``cp_walking_msgs/FootstepPlan`` recorded before the 3D footholds (its
+``FootPose`` and ``Footstep`` without z, roll, pitch) is read with z = roll = pitch = 0, the
+flat floor those plans were made for: :func:`iter_raw` decodes it with the bag's own schema
+and hands it on re-encoded in the current layout (:func:`upgrade_plan`), so ``report``,
+``replay`` and ``replay --rerun`` see current messages, and :func:`open_bag` adds a warning
+naming the topic.
 """
 
 from __future__ import annotations
@@ -56,6 +63,45 @@ class BagInfo:
     closed: bool
     run_info: dict[str, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: per topic the ros2msg schema text it was recorded with ('' if the file had none)
+    schemas: dict[str, str] = field(default_factory=dict)
+    #: topics recorded in an older layout of their type, converted when read (module doc)
+    upgraded: set[str] = field(default_factory=set)
+
+
+#: the types whose layout grew since bags were first recorded (module docstring)
+PLAN_TYPE = "cp_walking_msgs/msg/FootstepPlan"
+
+
+def upgrade_plan(schema_text: str, data: bytes) -> bytes:
+    """A ``FootstepPlan`` serialized with the (older) schema ``schema_text``, serialized
+    again in the current layout; the fields it lacks are 0 (BagError if it cannot be
+    decoded with that schema)."""
+    from rclpy.serialization import serialize_message
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from cp_walking.ros.messages import plan_msg_from_fields
+
+    try:
+        ts = get_typestore(Stores.EMPTY)
+        ts.register(get_types_from_msg(schema_text, PLAN_TYPE))
+        old = ts.deserialize_cdr(data, PLAN_TYPE)
+    except Exception as exc:  # rosbags raises its own parser and CDR errors
+        raise BagError(f"a {PLAN_TYPE} of an older layout cannot be decoded with its "
+                       f"schema: {type(exc).__name__}: {exc}") from None
+    return bytes(serialize_message(plan_msg_from_fields(old)))
+
+
+def _older_layout(msgtype: str, schema_text: str) -> bool:
+    """True if ``schema_text`` is a recorded schema of ``msgtype`` other than the current."""
+    if msgtype != PLAN_TYPE or not schema_text:
+        return False
+    from cp_walking.ros.bags.topics import schema_of
+
+    try:
+        return schema_text != schema_of(msgtype)[0]
+    except UnknownTypeError:
+        return False
 
 
 def _scan(path: Path) -> tuple[int, bool, bool]:
@@ -169,6 +215,14 @@ def open_bag(folder: str | Path) -> BagInfo:
             schema, ch, _ = item
             msgtype = schema.name if schema is not None else meta["topics"].get(ch.topic, "")
             info.topics[ch.topic] = msgtype
+            if ch.topic not in info.schemas:
+                text = schema.data.decode(errors="replace") if schema is not None else ""
+                info.schemas[ch.topic] = text
+                if _older_layout(msgtype, text):
+                    info.upgraded.add(ch.topic)
+                    info.warnings.append(f"{ch.topic} was recorded with an older {msgtype} "
+                                         "(before the 3D footholds): read with z = roll = "
+                                         "pitch = 0")
             info.counts[ch.topic] = info.counts.get(ch.topic, 0) + 1
             if ch.message_encoding != "cdr":
                 raise BagError(f"{path}: topic {ch.topic} has encoding "
@@ -186,7 +240,8 @@ def check_types(info: BagInfo, topics: Iterable[str] | None = None) -> None:
 
 
 def iter_raw(info: BagInfo, topics: Iterable[str] | None = None) -> Iterator[RawMessage]:
-    """Messages in file order (= log time order for our recorder), optionally by topic."""
+    """Messages in file order (= log time order for our recorder), optionally by topic; a
+    plan of an older layout converted (module docstring)."""
     want = None if topics is None else set(topics)
     for path in info.files:
         end, footer, _ = _scan(path)
@@ -195,7 +250,10 @@ def iter_raw(info: BagInfo, topics: Iterable[str] | None = None) -> Iterator[Raw
                 continue
             schema, ch, msg = item
             if want is None or ch.topic in want:
-                yield RawMessage(ch.topic, info.topics[ch.topic], msg.log_time, msg.data)
+                data = msg.data
+                if ch.topic in info.upgraded:
+                    data = upgrade_plan(info.schemas[ch.topic], data)
+                yield RawMessage(ch.topic, info.topics[ch.topic], msg.log_time, data)
 
 
 def deserialize(raw: RawMessage) -> object:
