@@ -231,3 +231,34 @@ def test_simulate_refuses_a_bad_world(tmp_path: Path):
                           str(bad)], capture_output=True, text=True, timeout=120)
     assert res.returncode == 2
     assert "feature 0 (stairs) field 'run': missing field" in res.stderr
+
+
+@pytest.mark.slow
+def test_lockstep_graph_on_a_world_equals_run_walk(tmp_path: Path):
+    """``launch --world``: the bridge builds the same terrain as ``simulate --world``; the
+    robot stands on the top platform of stairs down (0.6 m) for 1.2 s, before its first step,
+    and the lockstep graph's ground truth equals the in-process walk's bit for bit; the bag
+    records the world."""
+    from cp_walking.app.launch.graph import run_launch
+    from cp_walking.app.runner import run_walk
+    from cp_walking.core.plan.footsteps import save_plan
+
+    world, plan = generate.stairs(0.15, 0.3, 4, down=True)
+    w, p = tmp_path / "world.yaml", tmp_path / "plan.yaml"
+    w.write_text(dump_world(world))
+    save_plan(plan, p)
+    graph = run_launch(p, "extended", "lockstep", 1.2, progress=False, isolated=True,
+                       compose="all", world=w, record=str(tmp_path / "bag"))
+    assert graph.log is not None, graph.message
+    from cp_walking.ros.bags.reader import open_bag
+
+    assert open_bag(tmp_path / "bag").run_info["world"] == w.read_text()  # for report --video
+    ref = run_walk(plan, "extended", overrides={"sim_bridge": {"world": str(w)}})
+    n = graph.log.n
+    a, b = ref.log.column("com_true")[:n], graph.log.column("com_true")
+    assert np.array_equal(a, b)
+    assert b[:, 2].min() > 0.6 + 0.7  # standing on the platform, not fallen from it
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("world: {terrain: [{type: slope}]}\n")
+    res = run_launch(p, "extended", "lockstep", 1.2, progress=False, isolated=True, world=bad)
+    assert res.code == 2 and "field 'angle': missing field" in res.message

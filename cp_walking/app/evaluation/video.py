@@ -275,16 +275,29 @@ def render_bag_video(info: BagInfo, run: BagRun, log: WalkLog, options: VideoOpt
                      progress: TextIO | None | Literal["stderr"] = "stderr") -> VideoStats:
     """The video of a recorded walk (``info``, ``run``, ``log`` of
     :func:`cp_walking.app.evaluation.bag_report.report`), rendered with the nominal model of
-    the recorded robot (a bag does not say which model error its simulated robot had)."""
+    the recorded robot (a bag does not say which model error its simulated robot had), on
+    the terrain of the world the launch recorded (``cp-walking launch --world``)."""
     import mujoco
+    import yaml
 
     from cp_walking.app.evaluation.bag_report import bag_robot, load_joint_positions
+    from cp_walking.core.terrain.world import WorldError, world_from_dict
     from cp_walking.description.robot import load_robot
+    from sim_bridge.terrain import model_with_world
 
     ticks = frame_ticks(run.n, options.fps)
     joints = load_joint_positions(info, (int(k) for k in ticks))
     track = track_from_bag(run, log, joints, law_label(run.controller))
-    model = mujoco.MjModel.from_xml_path(str(load_robot(bag_robot(info)).model_path))
+    path = load_robot(bag_robot(info)).model_path
+    text = info.run_info.get("world")
+    if text:
+        try:
+            world = world_from_dict(yaml.safe_load(text))
+        except (WorldError, yaml.YAMLError) as exc:
+            raise VideoError(f"{info.folder}: the recorded world is invalid: {exc}") from None
+        model = model_with_world(world, path)
+    else:
+        model = mujoco.MjModel.from_xml_path(str(path))
     return render_video(model, track, options, progress)
 
 

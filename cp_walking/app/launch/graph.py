@@ -454,7 +454,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                view_rate: float | None = None,
                control_rate: float | None = None,
                pushes: Sequence[Push] = (), robot: str | None = None,
-               push_sources: Sequence[str] = ()) -> LaunchResult:
+               push_sources: Sequence[str] = (), world: str | Path | None = None) -> LaunchResult:
     """Run the graph once; see the module docstring. Exit code 0 walked, 1 fell, 2 usage
     (a bad parameter, plan or domain: before any process starts), 3 a node died / the graph
     stalled, 130 interrupted; the metrics of what ran are written in every case that started
@@ -468,7 +468,9 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     server on ``view_port``, sending ``view_rate`` frames/s, default its parameter's).
     ``robot`` (a name or robot YAML path) is every node's ``robot`` parameter (None: the
     params file's, the biped). ``push_sources``: the nodes whose live pushes on ``sim/push``
-    the bridge takes (its ``accept_pushes_from``; none by default)."""
+    the bridge takes (its ``accept_pushes_from``; none by default). ``world``: a world file
+    whose terrain the bridge builds into its model (its ``world`` parameter; the bag's run
+    information records the file's text)."""
     def say(msg: str) -> None:
         if progress:
             print(f"[launch] {msg}", file=sys.stderr, flush=True)
@@ -498,6 +500,15 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         namespace = normalize_namespace(namespace)
     except MessageError as exc:
         return LaunchResult(2, message=str(exc))
+    world_p: dict[str, str] = {}
+    if world:
+        from cp_walking.core.terrain.world import WorldError, load_world
+
+        try:
+            load_world(world)
+        except (WorldError, OSError) as exc:
+            return LaunchResult(2, message=f"bad world {world}: {exc}")
+        world_p = {"world": str(Path(world).resolve())}
     try:
         robot_p = {"robot": str(robot)} if robot else {}
         plan = load_planner_plan({"plan_file": str(plan_path), **robot_p})
@@ -508,7 +519,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
                 "state_estimator": {**rate, **robot_p},
                 "cp_controller": {"controller": controller, **robot_p},
                 "zmp_admittance_controller": robot_p,
-                "sim_bridge": {"mode": mode, **rate, **robot_p}}, plan)
+                "sim_bridge": {"mode": mode, **rate, **robot_p, **world_p}}, plan)
             if rate or mode != "realtime" or \
                     params["state_estimator"]["control_rate"] != CONTROL_RATE_PARAM.default:
                 break
@@ -558,7 +569,7 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         "cp_controller": {"controller": controller, **robot_p},
         "zmp_admittance_controller": dict(robot_p),
         "sim_bridge": {"mode": mode, **{k: repr(v) for k, v in rate.items()}, **robot_p,
-                       "stats_file": str(stats_file),
+                       **world_p, "stats_file": str(stats_file),
                        "observers": f"[{OBSERVER_NODE}]", "max_ticks": str(n),
                        **({"pushes": "[" + ",".join(f"'{p.spec(TICK)}'" for p in push_ticks)
                            + "]"} if push_ticks else {}),
@@ -572,7 +583,8 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
         rec = LaunchRecording(Path(record), tmp, record_overwrite, namespace, {
             "plan": Path(plan_path).read_text(), "plan_file": str(plan_path),
             "controller": controller, "walk_start_time": walk_start, "mode": mode,
-            "ticks": n, "params": params_file.read_text(), **robot_p})
+            "ticks": n, "params": params_file.read_text(), **robot_p,
+            **({"world": Path(world).read_text()} if world else {})})
         if "sim_bridge" in layout.get("container", ()):  # record inside the container
             rec.host = "container"
             layout = {**layout, "container": ("recorder", *layout["container"])}
@@ -822,7 +834,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
                      view=args.view, view_port=args.view_port, view_rate=args.view_rate,
                      control_rate=args.control_rate, pushes=pushes, robot=args.robot,
                      push_sources=[n for n in (args.accept_pushes_from or "").split(",")
-                                   if n.strip()])
+                                   if n.strip()], world=args.world)
     if res.code == 2:
         print(f"cp-walking launch: {res.message}", file=sys.stderr)
     return res.code
@@ -836,6 +848,8 @@ def add_parser(sub: argparse._SubParsersAction, default_plan: str,
     p = sub.add_parser("launch", help="walk a plan as a ROS 2 node graph (5 processes)")
     p.add_argument("--plan", default=default_plan, help="footstep plan YAML")
     p.add_argument("--controller", choices=("lip", "extended"), default="extended")
+    p.add_argument("--world", metavar="W.yaml", help="world file: the terrain the sim bridge "
+                   "builds into its model (its 'world' parameter); default the flat floor")
     from cp_walking.app.robot_args import add_robot_argument
 
     add_robot_argument(p)
