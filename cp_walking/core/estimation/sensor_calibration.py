@@ -59,14 +59,23 @@ class TiltCorrection:
         n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         return qw * n, qx * n, qy * n, qz * n
 
-    def update(self, sole_rot: list[list[float]], elapsed: int = 1) -> None:
+    def update(self, sole_rot: list[list[float]], elapsed: int = 1,
+               normal: tuple[float, float, float] | None = None) -> None:
         """One filter step from the anchor sole's world rotation (rows), ``elapsed`` ticks after
-        the previous one; call it only while that foot is in contact."""
+        the previous one; call it only while that foot is in contact. ``normal``: the unit
+        normal [world] of an inclined foothold the sole stands on (None: level, e_z); the
+        error is then e = n x normal (its x, y)."""
         if self._gain == 0.0:
             return
         g = min(self._gain * elapsed, 1.0)
-        self.cx += g * sole_rot[1][2]
-        self.cy -= g * sole_rot[0][2]
+        if normal is None:
+            self.cx += g * sole_rot[1][2]
+            self.cy -= g * sole_rot[0][2]
+            return
+        nx, ny, nz = sole_rot[0][2], sole_rot[1][2], sole_rot[2][2]
+        fx, fy, fz = normal
+        self.cx += g * (ny * fz - nz * fy)
+        self.cy += g * (nz * fx - nx * fz)
 
 
 class FtRezero:

@@ -9,11 +9,18 @@ kinematic chain anchored at the stance ("anchor") foot, assumed flat on the grou
 pose. The anchor moves to the other foot when the F/T sensors show single support on it; that
 foot's pose is then taken from the current kinematics (flattened to the ground), so the estimate
 is continuous (leg odometry).
+
+On terrain (a plan with 3D footholds, ``footholds``) the anchor sole is put at the height of
+the plan's foothold of that side nearest to it (x, y), and that height is the ground plane of
+the ZMP, of the moment terms and of omega(t) = sqrt(g / (z - ground)); the tilt correction
+then turns the anchor sole's normal towards the foothold's (roll, pitch). Without footholds
+(the flat floor) every one of these is the z = 0 code, bit for bit.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +39,7 @@ from cp_walking.core.estimation.wrench_estimation import (
 from cp_walking.core.filters import cutoff_time_constant, lowpass_gain
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import ParamsConfig, ParamSpec
+from cp_walking.core.plan.footsteps import FootPose
 from cp_walking.core.sensors import SensorFrame, elapsed_periods
 from cp_walking.core.state import ContactState, EstimatedState
 
@@ -104,16 +112,28 @@ class StateEstimator:
 
     def __init__(self, robot: RobotModel, config: EstimatorConfig,
                  left_foot: tuple[float, float, float],
-                 right_foot: tuple[float, float, float]) -> None:
+                 right_foot: tuple[float, float, float],
+                 footholds: Mapping[str, Sequence[FootPose]] | None = None) -> None:
+        """Anchored at ``left_foot`` (x [m], y [m], yaw [rad]); ``footholds``: per side the
+        plan's footholds (the initial foot first) when they are not all flat at z = 0
+        (:func:`cp_walking.core.pipeline.make_estimator`), None on the flat floor."""
         self.robot = robot
+        self._footholds = footholds
+        #: the anchor foothold's unit normal (world), None for a level one
+        self._anchor_normal: tuple[float, float, float] | None = None
         self.config = config
         self.g = g = robot.gravity
         self.data = robot.model.createData()
         self.contact = ContactDetector(config.contact_on_threshold, config.contact_off_threshold)
         self.contact.reset(ContactState.DOUBLE)
         self.anchor = "left"
-        # anchor sole pose (x, y, z = 0, yaw): the kinematic chain starts here
+        # anchor sole pose (x, y, z, yaw), z = 0 on the flat floor: the kinematic chain
+        # starts here
         self.anchor_pose = (float(left_foot[0]), float(left_foot[1]), 0.0, float(left_foot[2]))
+        if footholds is not None:
+            x, y, _, yaw = self.anchor_pose
+            z, self._anchor_normal = self._ground_at("left", x, y)
+            self.anchor_pose = (x, y, z, yaw)
         self._q = pin.neutral(robot.model)
         self._com_prev: list[float] | None = None
         self._t_prev = -math.inf  # time of the previous frame [s]
@@ -219,8 +239,9 @@ class StateEstimator:
             for side, on in (("left", contact.left), ("right", contact.right)):
                 self.ft_offsets[side].update(raw[side], self._unloaded(sensors[side]), on, n)
         if (contact.left if self.anchor == "left" else contact.right):
-            self.tilt.update(soles[self.anchor].rotation.tolist(), n)
-        zmp = zmp_estimate(fl, tl, fr, tr, offset, 0.0, DEFAULT_MIN_FZ_N)
+            self.tilt.update(soles[self.anchor].rotation.tolist(), n, self._anchor_normal)
+        ground = self.anchor_pose[2]  # the ground plane: the anchor foothold's height
+        zmp = zmp_estimate(fl, tl, fr, tr, offset, ground, DEFAULT_MIN_FZ_N)
         # CoM velocity: finite difference + first-order low-pass
         dt = self.config.dt
         a, a_mb = (self._alpha, self._alpha_mb) if n == 1 else (
@@ -233,13 +254,13 @@ class StateEstimator:
                 vel[k] += a * ((com[k] - self._com_prev[k]) * h - vel[k])
         self._com_prev = com
         self._t_prev = t
-        omega_t = math.sqrt(self.g / max(com[2], MIN_COM_HEIGHT))
+        omega_t = math.sqrt(self.g / max(com[2] - ground, MIN_COM_HEIGHT))
         cp = (com[0] + vel[0] / omega_t, com[1] + vel[1] / omega_t)
         force = zmp.force
         if zmp.valid:  # paper, section III: z_ddot = F_z/m - g, L_dot from F and the ZMP
             z_ddot_raw = float(force[2]) / self.robot.mass - self.g
             # multibody moment terms of (13): [-L_dot_y, +L_dot_x] (lip.multibody_moment_terms)
-            ldx, ldy, _ = momentum_rate(force.tolist(), com, zmp.zmp.tolist(), 0.0)
+            ldx, ldy, _ = momentum_rate(force.tolist(), com, zmp.zmp.tolist(), ground)
             self._z_ddot += a_mb * (z_ddot_raw - self._z_ddot)
             m = self._moments
             m[0] += a_mb * (-ldy - m[0])
@@ -269,10 +290,27 @@ class StateEstimator:
         alone = ContactState.RIGHT if other == "right" else ContactState.LEFT
         if contact is not alone:
             return
-        # The new anchor keeps its estimated x, y, yaw and is put flat on the ground: the
-        # whole estimate shifts by its estimated height, so shift the velocity history too.
+        # The new anchor keeps its estimated x, y, yaw and is put on the ground (its
+        # foothold's height; 0 on the flat floor): the whole estimate shifts by the
+        # difference, so shift the velocity history too.
         x, y, dz, yaw = feet[other]
+        z, normal = (0.0, None) if self._footholds is None else self._ground_at(other, x, y)
         if self._com_prev is not None:
-            self._com_prev[2] -= dz
+            self._com_prev[2] -= dz - z
         self.anchor = other
-        self.anchor_pose = (x, y, 0.0, yaw)
+        self.anchor_pose = (x, y, z, yaw)
+        self._anchor_normal = normal
+
+    def _ground_at(self, side: str, x: float, y: float) -> tuple[float, tuple[float, float,
+                                                                            float] | None]:
+        """(z [m], unit normal or None if level) of the plan's foothold of ``side`` nearest
+        to (x, y) [m]."""
+        assert self._footholds is not None
+        best = min(self._footholds[side], key=lambda p: (p.x - x) ** 2 + (p.y - y) ** 2)
+        if best.roll == 0.0 and best.pitch == 0.0:
+            return best.z, None
+        cy, sy = math.cos(best.yaw), math.sin(best.yaw)
+        cp, sp = math.cos(best.pitch), math.sin(best.pitch)
+        cr, sr = math.cos(best.roll), math.sin(best.roll)
+        # Rz(yaw) Ry(pitch) Rx(roll) e_z
+        return best.z, (cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr)
