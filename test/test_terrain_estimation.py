@@ -11,8 +11,8 @@ import pytest
 from cp_walking.core.estimation.sensor_calibration import TiltCorrection
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
-from cp_walking.core.pipeline import make_estimator, plan_footholds
-from cp_walking.core.plan.footsteps import load_plan
+from cp_walking.core.pipeline import make_estimator
+from cp_walking.core.plan.footsteps import footholds_by_side, load_plan
 from cp_walking.core.params import CONFIG_DIR
 from cp_walking.core.state import ContactState
 from cp_walking.core.terrain import generate
@@ -27,7 +27,7 @@ def _estimator(plan):
 
 
 def test_flat_plans_have_no_footholds():
-    assert plan_footholds(load_plan(CONFIG_DIR / "paper_plan.yaml")) is None
+    assert footholds_by_side(load_plan(CONFIG_DIR / "paper_plan.yaml")) is None
     est = _estimator(load_plan(CONFIG_DIR / "paper_plan.yaml"))
     assert est.anchor_pose[2] == 0.0 and est._anchor_normal is None
 

@@ -24,7 +24,7 @@ from cp_walking.core.errors import UnreachableError
 from cp_walking.core.estimation.state_estimation import EstimatorConfig, StateEstimator
 from cp_walking.core.model.dls_ik import WholeBodyIK, standing_configuration
 from cp_walking.core.model.robot_model import RobotModel, pin_q
-from cp_walking.core.plan.footsteps import FootPose, FootstepPlan
+from cp_walking.core.plan.footsteps import FootstepPlan, footholds_by_side
 from cp_walking.core.state import CpCommand
 
 #: the nodes whose stages make up the pipeline, in the order of the chain
@@ -56,19 +56,8 @@ def make_estimator(robot: RobotModel, plan: FootstepPlan,
     the plan's footholds when they are not all flat at z = 0 (:class:`StateEstimator`)."""
     lf, rf = plan.initial_left, plan.initial_right
     return StateEstimator(robot, EstimatorConfig.from_params(params), (lf.x, lf.y, lf.yaw),
-                          (rf.x, rf.y, rf.yaw), plan_footholds(plan))
+                          (rf.x, rf.y, rf.yaw), footholds_by_side(plan))
 
-
-def plan_footholds(plan: FootstepPlan) -> dict[str, tuple[FootPose, ...]] | None:
-    """Per side the plan's footholds, the initial foot first; None if every foothold is
-    level at z = 0 (the flat floor)."""
-    out = {"left": [plan.initial_left], "right": [plan.initial_right]}
-    for step in plan.steps:
-        out[step.side].append(step.pose)
-    poses = out["left"] + out["right"]
-    if all(p.z == 0.0 and p.roll == 0.0 and p.pitch == 0.0 for p in poses):
-        return None
-    return {side: tuple(v) for side, v in out.items()}
 
 
 def make_cp_controller(robot: RobotModel, plan: FootstepPlan,

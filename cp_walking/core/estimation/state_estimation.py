@@ -39,7 +39,7 @@ from cp_walking.core.estimation.wrench_estimation import (
 from cp_walking.core.filters import cutoff_time_constant, lowpass_gain
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import ParamsConfig, ParamSpec
-from cp_walking.core.plan.footsteps import FootPose
+from cp_walking.core.plan.footsteps import FootPose, nearest_foothold
 from cp_walking.core.sensors import SensorFrame, elapsed_periods
 from cp_walking.core.state import ContactState, EstimatedState
 
@@ -116,7 +116,7 @@ class StateEstimator:
                  footholds: Mapping[str, Sequence[FootPose]] | None = None) -> None:
         """Anchored at ``left_foot`` (x [m], y [m], yaw [rad]); ``footholds``: per side the
         plan's footholds (the initial foot first) when they are not all flat at z = 0
-        (:func:`cp_walking.core.pipeline.make_estimator`), None on the flat floor."""
+        (:func:`cp_walking.core.plan.footsteps.footholds_by_side`), None on the flat floor."""
         self.robot = robot
         self._footholds = footholds
         #: the anchor foothold's unit normal (world), None for a level one
@@ -306,11 +306,5 @@ class StateEstimator:
         """(z [m], unit normal or None if level) of the plan's foothold of ``side`` nearest
         to (x, y) [m]."""
         assert self._footholds is not None
-        best = min(self._footholds[side], key=lambda p: (p.x - x) ** 2 + (p.y - y) ** 2)
-        if best.roll == 0.0 and best.pitch == 0.0:
-            return best.z, None
-        cy, sy = math.cos(best.yaw), math.sin(best.yaw)
-        cp, sp = math.cos(best.pitch), math.sin(best.pitch)
-        cr, sr = math.cos(best.roll), math.sin(best.roll)
-        # Rz(yaw) Ry(pitch) Rx(roll) e_z
-        return best.z, (cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr)
+        best = nearest_foothold(self._footholds[side], x, y)
+        return best.z, best.normal

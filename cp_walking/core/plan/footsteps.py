@@ -66,7 +66,7 @@ foothold causes it), and for the sum of the two profiles' peaks.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -135,6 +135,17 @@ class FootPose:
     def inclination(self) -> float:
         """Angle between the sole normal and the vertical [rad]: acos(cos(roll) cos(pitch))."""
         return sole_inclination(self.roll, self.pitch)
+
+    @property
+    def normal(self) -> tuple[float, float, float] | None:
+        """The sole's unit normal Rz(yaw) Ry(pitch) Rx(roll) e_z in the world, None if it is
+        level (roll = pitch = 0)."""
+        if self.roll == 0.0 and self.pitch == 0.0:
+            return None
+        cy, sy = math.cos(self.yaw), math.sin(self.yaw)
+        cp, sp = math.cos(self.pitch), math.sin(self.pitch)
+        cr, sr = math.cos(self.roll), math.sin(self.roll)
+        return cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr
 
 
 @dataclass(frozen=True)
@@ -302,6 +313,24 @@ def support_height_knots(plan: FootstepPlan) -> tuple[ComHeightKnot, ...]:
         knots.append(ComHeightKnot(t + 0.5 * plan.t_final,
                                    0.5 * (feet["left"].z + feet["right"].z)))
     return tuple(knots)
+
+
+def footholds_by_side(plan: FootstepPlan) -> dict[str, tuple[FootPose, ...]] | None:
+    """Per side the plan's footholds, the initial foot first; None if every foothold is level
+    at z = 0 (the flat floor: the stages then run their z = 0 code)."""
+    out: dict[str, list[FootPose]] = {"left": [plan.initial_left], "right": [plan.initial_right]}
+    for step in plan.steps:
+        out[step.side].append(step.pose)
+    if all(p.z == 0.0 and p.roll == 0.0 and p.pitch == 0.0
+           for p in out["left"] + out["right"]):
+        return None
+    return {side: tuple(v) for side, v in out.items()}
+
+
+def nearest_foothold(poses: Sequence[FootPose], x: float, y: float) -> FootPose:
+    """The foothold of ``poses`` nearest to (x, y) [m] in the horizontal (the one a foot on
+    the ground there stands on; a step adjustment moves footholds in x, y only)."""
+    return min(poses, key=lambda p: (p.x - x) ** 2 + (p.y - y) ** 2)
 
 
 def feet_before_steps(plan: FootstepPlan) -> list[dict[str, FootPose]]:
