@@ -34,17 +34,21 @@ STAGE_NODES = ("state_estimator", "cp_controller", "zmp_admittance_controller")
 def initial_configuration(robot: RobotModel, plan: FootstepPlan) -> np.ndarray:
     """Full pinocchio q of the robot standing on the plan's initial feet, CoM above their
     middle at the robot's nominal CoM height plus the plan's height offset at its start
-    (the sim bridge's initial state and the whole-body stage's first IK guess)."""
+    (the sim bridge's initial state and the whole-body stage's first IK guess); on terrain
+    the feet at their footholds' heights and the CoM that much higher (the sim bridge uses
+    the joints and x, y only: it stands the robot on the ground itself)."""
     com_height = robot.nominal_com_height + plan.com_height_profile().dz(0.0)
     half_width = abs(plan.initial_left.y - plan.initial_right.y) / 2
     guess_joints = standing_configuration(robot, com_height, feet_y=half_width)
     lf, rf = plan.initial_left, plan.initial_right
+    if footholds_by_side(plan) is not None:
+        com_height = com_height + plan.support_height_profile().dz(0.0)
     mid = np.array(((lf.x + rf.x) / 2, (lf.y + rf.y) / 2, com_height))
     q0 = pin_q(np.array((mid[0], mid[1], com_height)), np.array((1.0, 0.0, 0.0, 0.0)),
                guess_joints)
     ik = WholeBodyIK(robot, max_iterations=100)
-    res = ik.solve(mid, np.array((lf.x, lf.y, 0.0)), lf.yaw, np.array((rf.x, rf.y, 0.0)), rf.yaw,
-                   (lf.yaw + rf.yaw) / 2, q0)
+    res = ik.solve(mid, np.array((lf.x, lf.y, lf.z)), lf.yaw, np.array((rf.x, rf.y, rf.z)),
+                   rf.yaw, (lf.yaw + rf.yaw) / 2, q0)
     if not res.reachable:
         raise UnreachableError(f"initial stance not reachable: {res.reason}")
     return res.q

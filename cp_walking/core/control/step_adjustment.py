@@ -76,8 +76,9 @@ def clamp_to_reach(side: str, stance: FootPose, target: FootPose,
     """``target`` of the ``side`` foot moved into the reach of ``stance``, and whether it had
     to move: in the stance foot frame |dx| <= max_dx, and the lateral distance at least
     min_lateral and the sole clearance of :func:`~cp_walking.core.plan.footsteps.validate_plan`
-    (never crossing, never overlapping) and at most max_lateral. The yaw is kept (a plan's yaw
-    is valid)."""
+    (never crossing, never overlapping) and at most max_lateral. The yaw and the foothold's
+    z, roll, pitch are kept (a plan's are valid); with a height difference dz to the stance
+    foothold the reach is the 3D one, |dx| <= sqrt(max_dx^2 - dz^2)."""
     dx, dy, dyaw = relative_pose(stance, target)
     sign = 1.0 if side == "left" else -1.0
     lateral = sign * dy
@@ -85,13 +86,16 @@ def clamp_to_reach(side: str, stance: FootPose, target: FootPose,
                         + limits.sole_width * abs(math.cos(dyaw)))
     lat_min = max(limits.min_lateral, 0.5 * limits.sole_width + half_swing) + CLAMP_MARGIN
     reach, lat_max = limits.max_dx - CLAMP_MARGIN, limits.max_lateral - CLAMP_MARGIN
+    dz = target.z - stance.z
+    if dz != 0.0:
+        reach = math.sqrt(max(limits.max_dx ** 2 - dz * dz, 0.0)) - CLAMP_MARGIN
     if abs(dx) <= reach and lat_min <= lateral <= lat_max:
         return target, False
     dx = min(max(dx, -reach), reach)
     lateral = min(max(lateral, lat_min), lat_max)
     c, s = math.cos(stance.yaw), math.sin(stance.yaw)
     ly = sign * lateral
-    return FootPose(stance.x + c * dx - s * ly, stance.y + s * dx + c * ly, target.yaw), True
+    return replace(target, x=stance.x + c * dx - s * ly, y=stance.y + s * dx + c * ly), True
 
 
 def translated(plan: FootstepPlan, first: int, dx: float, dy: float) -> FootstepPlan:
@@ -130,7 +134,7 @@ def adjust_step(plan: FootstepPlan, step: int, stance: FootPose, error: XY, zmp_
     p = region.project(px, py).point.tolist()
     delta = end_of_step_error(error, (p[0] - zmp_ref[0], p[1] - zmp_ref[1]), omega, tau)
     old = plan.steps[step]
-    wanted = FootPose(old.x + delta[0], old.y + delta[1], old.yaw)
+    wanted = replace(old.pose, x=old.x + delta[0], y=old.y + delta[1])
     new, clamped = clamp_to_reach(old.side, stance, wanted, limits)
     dx, dy = new.x - old.x, new.y - old.y
     if math.hypot(dx, dy) < threshold:

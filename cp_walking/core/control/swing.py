@@ -5,6 +5,8 @@ Horizontal position and yaw follow a quintic (minimum-jerk) blend
 with zero velocity and acceleration at lift-off (s=0) and touch-down (s=1). The vertical lift
 is z(s) = h (1 - cos(2 pi s)) / 2: smooth, apex h at s = 1/2, zero velocity at both ends.
 s in [0, 1] is the step phase; time derivatives follow from ds/dt = 1 / T_step. Units: m, rad.
+Between footholds at different heights the whole-body stage uses :func:`terrain_swing_pose`
+instead (lift, move, descend: it clears the stair edges between them).
 """
 
 from __future__ import annotations
@@ -78,6 +80,34 @@ def swing_pose(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: fl
     dyaw = _wrap(byaw - ayaw)
     return (ax + bl * (bx - ax), ay + bl * (by - ay),
             0.5 * h * (1.0 - math.cos(2.0 * math.pi * s)), ayaw + bl * dyaw)
+
+
+#: phases of :func:`terrain_swing_pose`: the foot rises until LIFT_END, moves horizontally
+#: between MOVE_START and MOVE_END, descends from DESCENT_START on
+LIFT_END, MOVE_START, MOVE_END, DESCENT_START = 0.25, 0.15, 0.85, 0.75
+
+
+def terrain_swing_pose(ax: float, ay: float, az: float, ayaw: float, bx: float, by: float,
+                       bz: float, byaw: float, s: float,
+                       h: float) -> tuple[float, float, float, float]:
+    """(x, y, z, yaw) [m, rad] of a swing between footholds at different heights (stairs,
+    blocks, slopes), from (ax, ay, az, ayaw) to (bx, by, bz, byaw) at phase s in [0, 1], lift
+    h >= 0 [m] above the higher of the two: the foot rises from az to H = max(az, bz) + h
+    by the minimum-jerk blend until :data:`LIFT_END`, holds H, and descends to bz from
+    :data:`DESCENT_START`; x, y and yaw blend between :data:`MOVE_START` and
+    :data:`MOVE_END` only. So the sole is at H while it passes over a stair edge between the
+    footholds (the toe going up, the heel going down), and it moves nearly vertically near
+    both footholds. Zero velocity and acceleration at both ends (the 1 kHz path, unchecked)."""
+    u = min(max((s - MOVE_START) / (MOVE_END - MOVE_START), 0.0), 1.0)
+    bl, _ = min_jerk_blend(u)
+    top = max(az, bz) + h
+    if s <= LIFT_END:
+        z = az + (top - az) * min_jerk_blend(s / LIFT_END)[0]
+    elif s < DESCENT_START:
+        z = top
+    else:
+        z = top + (bz - top) * min_jerk_blend((s - DESCENT_START) / (1.0 - DESCENT_START))[0]
+    return ax + bl * (bx - ax), ay + bl * (by - ay), z, ayaw + bl * _wrap(byaw - ayaw)
 
 
 def retarget_offset(s0: float, s: float) -> float:

@@ -27,7 +27,7 @@ from cp_walking.core.control.safe_posture import (
     SafePosture,
     SafePostureConfig,
 )
-from cp_walking.core.control.swing import retarget_offset, swing_pose
+from cp_walking.core.control.swing import retarget_offset, swing_pose, terrain_swing_pose
 from cp_walking.core.control.zmp_admittance import ZmpAdmittance
 from cp_walking.core.errors import InputError
 from cp_walking.core.filters import lowpass_gain
@@ -35,7 +35,7 @@ from cp_walking.core.model.analytic_leg_ik import ClosedFormIK
 from cp_walking.core.model.dls_ik import WholeBodyIK
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import ParamsConfig, ParamSpec, retuned
-from cp_walking.core.plan.footsteps import FootstepPlan
+from cp_walking.core.plan.footsteps import FootstepPlan, footholds_by_side, nearest_foothold
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import elapsed_periods
 from cp_walking.core.state import (
@@ -132,10 +132,6 @@ class WholeBodyCommand:
     ik_reason: str
 
 
-def _on_ground(pose: np.ndarray) -> np.ndarray:
-    """The sole pose (x, y, z, yaw) put on the flat ground (z = 0), as the estimator's anchor."""
-    x, y, _, yaw = pose.tolist()
-    return np.array((x, y, 0.0, yaw))
 
 
 def _angle_mean(a: float, b: float) -> float:
@@ -154,6 +150,10 @@ class WholeBodyStage:
         self.mass = robot.mass
         self.com_height = robot.nominal_com_height
         self.height = plan.com_height_profile()  # planned CoM height z0 + dz(t)
+        #: on terrain (None: the flat floor) the footholds per side, and the CoM's world
+        #: height z0 + h(t) + dz(t) with h the support height the CoM follows
+        self._footholds = footholds_by_side(plan)
+        self._planned = plan.planned_height()
         # the swing foot lifts half the executed double support after the switch, lands half
         # of it before the next one
         self.schedule = GaitSchedule(plan, config.min_double_support)
@@ -184,6 +184,7 @@ class WholeBodyStage:
         self.safe_posture = SafePosture(robot, posture,
                                         abs(plan.initial_left.y - plan.initial_right.y) / 2)
         self._lift_target = (0.0, 0.0, 0.0)  # its footprint (x, y, yaw) at lift-off
+        self._lift_target_z = 0.0  # and its foothold height [m]
         #: footprint moves of the swing in flight: (phase s0, dx, dy, dyaw) each
         self._retargets: list[tuple[float, float, float, float]] = []
         #: the plan revision in force (the CP command names the one of each tick)
@@ -208,6 +209,8 @@ class WholeBodyStage:
         retarget_offset`), so its pose and velocity stay continuous."""
         self.schedule = GaitSchedule(plan, self.config.min_double_support)
         self.plan_revision = revision
+        if self._footholds is not None:
+            self._footholds = footholds_by_side(plan)
         step, status = self._seen  # a revision keeps the number of steps
         if status is SwingStatus.SWINGING and 0 <= step < len(self.schedule.steps):
             was = self._swing_end()
@@ -215,6 +218,14 @@ class WholeBodyStage:
             d = (to.x - was[0], to.y - was[1], to.yaw - was[2])
             if d != (0.0, 0.0, 0.0) and swing_phase < 1.0:
                 self._retargets.append((swing_phase, *d))
+
+    def _on_ground(self, side: str, pose: np.ndarray) -> np.ndarray:
+        """The sole pose (x, y, z, yaw) put on the ground as the estimator puts its anchor: at
+        z = 0 on the flat floor, else at the height of the nearest foothold of ``side``."""
+        x, y, _, yaw = pose.tolist()
+        if self._footholds is None:
+            return np.array((x, y, 0.0, yaw))
+        return np.array((x, y, nearest_foothold(self._footholds[side], x, y).z, yaw))
 
     def _swing_end(self) -> tuple[float, float, float]:
         """The footprint (x, y, yaw) the foot in flight is heading for."""
@@ -239,8 +250,8 @@ class WholeBodyStage:
         anchor = "left" if state.anchor_left else "right"
         est = {"left": state.left_foot, "right": state.right_foot}
         if self._grounded is None:  # first tick: both feet are on the ground
-            self._grounded = {s: _on_ground(est[s]) for s in ("left", "right")}
-        self._grounded[anchor] = _on_ground(est[anchor])
+            self._grounded = {s: self._on_ground(s, est[s]) for s in ("left", "right")}
+        self._grounded[anchor] = self._on_ground(anchor, est[anchor])
         poses = dict(self._grounded)
         seen, self._seen = self._seen, (gait.step, gait.swing)
         if gait.step < 0 or gait.swing is SwingStatus.ON_GROUND:
@@ -249,29 +260,41 @@ class WholeBodyStage:
         side = step.swing_side
         if gait.swing is SwingStatus.LANDED:
             if seen != self._seen:  # the touch-down tick: the foot stays where it landed
-                self._grounded[side] = _on_ground(est[side])
+                self._grounded[side] = self._on_ground(side, est[side])
                 return self._grounded["left"], self._grounded["right"]
             return poses["left"], poses["right"]  # touched down: wait for the switch
         if seen != self._seen:  # the lift-off tick: the swing starts from the foot's pose
             self._lift_start = poses[side].copy()
             to = step.swing_to
             self._lift_target = (to.x, to.y, to.yaw)
+            self._lift_target_z = to.z
             self._retargets = []
         t_land = step.t_start + step.duration - 0.5 * self.schedule.transfer
         s = gait.swing_phase
         tx, ty, tyaw = self._lift_target
         sx, sy, sz, syaw = self._lift_start.tolist()
-        px, py, pz, yaw = swing_pose(sx, sy, syaw, tx, ty, tyaw, s, self.config.swing_height)
+        if self._footholds is None:
+            px, py, pz, yaw = swing_pose(sx, sy, syaw, tx, ty, tyaw, s, self.config.swing_height)
+        else:  # on terrain: lift above the higher foothold, move, descend
+            px, py, pz, yaw = terrain_swing_pose(sx, sy, sz, syaw, tx, ty, self._lift_target_z,
+                                                 tyaw, s, self.config.swing_height)
         for s0, dx, dy, dyaw in self._retargets:  # the footprint moved in flight
             r = retarget_offset(s0, s)
             px, py, yaw = px + r * dx, py + r * dy, yaw + r * dyaw
         # Final approach at touchdown_speed (a stiff position-controlled leg must not hit the
         # ground fast: the ground height is only known to a few mm), continued as a ground
         # search below the expected ground if the touch-down is late.
-        z = sz * (1.0 - s) + pz
-        if s >= 0.5:  # descending half: never faster than touchdown_speed near the ground
-            approach = self.config.touchdown_speed * (t_land - tp)
-            z = max(z, approach, -self.config.touchdown_depth)
+        if self._footholds is None:  # the flat floor: the target foothold at z = 0
+            z = sz * (1.0 - s) + pz
+            if s >= 0.5:  # descending half: never faster than touchdown_speed near the ground
+                approach = self.config.touchdown_speed * (t_land - tp)
+                z = max(z, approach, -self.config.touchdown_depth)
+        else:  # terrain_swing_pose's height, the same final approach to the foothold's
+            tz = self._lift_target_z
+            z = pz
+            if s >= 0.5:
+                approach = self.config.touchdown_speed * (t_land - tp)
+                z = max(z, tz + approach, tz - self.config.touchdown_depth)
         poses[side] = np.array((px, py, z, yaw))
         return poses["left"], poses["right"]
 
@@ -311,13 +334,19 @@ class WholeBodyStage:
         com = state.com.tolist()
         tp = state.t - c.walk_start_time
         z_plan = self.com_height + self.height.dz(tp) if self.height else self.com_height
+        # on terrain the CoM target is in the world (above the footholds it follows), (21)-(22)
+        # take the height above the ground plane: the anchor foothold's (the estimator's)
+        z_world, ground = z_plan, 0.0
+        if self._footholds is not None:
+            z_world = self.com_height + self._planned.world_offset(tp)
+            ground = float((state.left_foot if state.anchor_left else state.right_foot)[2])
         if c.zmp_model == ZmpModel.LIP:
             fz = self.mass * self.g
             z = z_plan
             mx = my = 0.0
         else:
             fz = float(state.force[2])
-            z = com[2]
+            z = com[2] if self._footholds is None else com[2] - ground
             mx, my = state.moment_terms.tolist()
             if not z > 0.0:
                 require_positive("com_height", z)
@@ -333,7 +362,7 @@ class WholeBodyStage:
         xd, yd = adm.position
         v_d = np.array(adm.velocity)
         left, right = self._feet_targets(state, cmd.gait, tp)
-        com_target = np.array((xd, yd, z_plan))
+        com_target = np.array((xd, yd, z_world))
         ll, rr = left.tolist(), right.tolist()
         res = self.ik.solve(com_target, left[:3], ll[3], right[:3], rr[3],
                             _angle_mean(ll[3], rr[3]), self._q)
@@ -350,6 +379,6 @@ class WholeBodyStage:
         joints = self.safe_posture.joints(state.t, self._q[7:])
         xd, yd = self.admittance.position
         return WholeBodyCommand(joints, np.array((xd, yd, self.safe_posture.com_height)),
-                                np.zeros(2), _on_ground(state.left_foot),
-                                _on_ground(state.right_foot), True,
+                                np.zeros(2), self._on_ground("left", state.left_foot),
+                                self._on_ground("right", state.right_foot), True,
                                 "fallen: safe posture (crouch)")
