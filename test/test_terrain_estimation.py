@@ -92,3 +92,27 @@ def test_estimated_com_on_the_platform_against_ground_truth(tmp_path):
     est, true = res.log.column("com")[standing], res.log.column("com_true")[standing]
     assert np.max(np.abs(est - true)) < 5e-3
     assert true[:, 2].min() > 1.35
+
+
+def test_com_drop_is_measured_above_the_anchor_foothold():
+    """On a 0.6 m platform the fall detector compares the CoM's height above the anchor
+    foot with the planned z0 + dz, not the world height."""
+    from cp_walking.core.control.cp_controller import CP_CONTROLLER_PARAMS
+    from cp_walking.core.control.fall_detection import FallDetector, FallDetectorConfig
+    from cp_walking.core.state import EstimatedState
+
+    params = load_node_params("cp_controller", CP_CONTROLLER_PARAMS, DEFAULT_PARAMS_FILE)
+    foot = RobotModel.load().foot
+    det = FallDetector(FallDetectorConfig.from_params(params), foot.length, foot.width)
+
+    def state(com_z: float) -> EstimatedState:
+        return EstimatedState(
+            t=1.0, com=np.array((0.0, 0.0, com_z)), com_vel=np.zeros(3), cp=np.zeros(2),
+            omega=3.5, zmp=np.zeros(2), zmp_valid=True, force=np.array((0.0, 0.0, 490.0)),
+            z_ddot=0.0, moment_terms=np.zeros(2), contact=ContactState.DOUBLE,
+            left_foot=np.array((0.0, 0.1, 0.6, 0.0)), right_foot=np.array((0.0, -0.1, 0.6, 0.0)),
+            anchor_left=True, tilt=0.0)
+
+    assert det.update(state(0.6 + 0.80), 0.80) is None
+    fall = det.update(state(0.6 + 0.65), 0.80)
+    assert fall is not None and fall.criterion.value == "com_drop"

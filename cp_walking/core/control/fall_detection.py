@@ -13,7 +13,8 @@ and reports the first tick at which one of four criteria holds:
   ``tilt``: before the estimator's correction from the stance foot, which assumes that foot
   flat and so hides a robot tipping over a sole edge), exceeds ``fall_tilt`` [rad];
 * ``com_drop``: the estimated CoM is more than ``fall_com_drop`` [m] below the planned CoM
-  height z0 + dz(t) (the whole-body stage commands that height: the legs no longer hold it);
+  height z0 + dz(t) (the whole-body stage commands that height: the legs no longer hold it),
+  both measured above the ground plane, the anchor foothold's height (0 on the flat floor);
 * ``no_contact``: no foot has been in contact (F/T, with the estimator's hysteresis) for more
   than ``fall_no_contact_time`` [s]: the robot is in the air or lies on other bodies.
 
@@ -161,13 +162,15 @@ class FallDetector:
 
     def update(self, state: EstimatedState, z_planned: float) -> FallEvent | None:
         """The fall at ``state.t`` [s] if a criterion holds, else None; ``z_planned`` [m] is
-        the planned CoM height at that time."""
+        the planned CoM height above the footholds at that time (z0 + dz), compared with the
+        estimated CoM's height above the anchor foot (its z: 0 on the flat floor)."""
         t = float(state.t)
         if state.contact is not ContactState.NONE or self._t_contact is None:
             self._t_contact = t
         c = self.config
         tilt = float(state.tilt)
-        drop = z_planned - float(state.com[2])
+        ground = float((state.left_foot if state.anchor_left else state.right_foot)[2])
+        drop = z_planned - (float(state.com[2]) - ground)
         airborne = t - self._t_contact
         px, py = state.cp.tolist()
         hl, hw = self._half
