@@ -84,7 +84,7 @@ def swing_pose(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: fl
 
 #: phases of :func:`terrain_swing_pose`: the foot rises until LIFT_END, moves horizontally
 #: between MOVE_START and MOVE_END, descends from DESCENT_START on
-LIFT_END, MOVE_START, MOVE_END, DESCENT_START = 0.25, 0.15, 0.85, 0.75
+LIFT_END, MOVE_START, MOVE_END, DESCENT_START = 0.5, 0.1, 0.85, 0.75
 
 
 def terrain_swing_pose(ax: float, ay: float, az: float, ayaw: float, bx: float, by: float,
