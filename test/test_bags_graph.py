@@ -292,3 +292,46 @@ def test_report_renders_the_bag_to_a_video(recorded: tuple[Path, dict], tmp_path
     err = capsys.readouterr().err
     assert "/joint_states is not in the bag" in err and "Traceback" not in err
     assert not bad.exists()
+
+
+TAP_PROBE = """
+import sys, time
+import rclpy
+rclpy.init(args=sys.argv)
+from cp_walking_msgs.msg import FootstepPlan
+from cp_walking.core.params import CONFIG_DIR
+from cp_walking.core.plan.footsteps import load_plan
+from cp_walking.ros.bags.recorder_node import RecorderNode
+from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_to_msg
+from cp_walking.ros.ros_common import LATCHED_PUB_QOS, REVISIONS_QOS, LoopNode
+rec = RecorderNode()
+controller = LoopNode("cp_controller")  # contained: its publishers are tapped
+rec.tap_publishers(controller)
+# as the cp_controller does when the plan arrives: its revisions' publisher, before the
+# recorder took the planner's plan
+controller.create_publisher(FootstepPlan, FOOTSTEP_PLAN, REVISIONS_QOS)
+planner = LoopNode("footstep_planner")  # outside the container in a launch: not tapped
+planner.create_publisher(FootstepPlan, FOOTSTEP_PLAN, LATCHED_PUB_QOS).publish(
+    plan_to_msg(load_plan(CONFIG_DIR / "paper_plan.yaml")))
+end = time.monotonic() + 10.0
+while time.monotonic() < end and rec.received.get("/cp_walking/footstep_plan", 0) < 1:
+    rec.lean.spin_once(50_000_000)
+print("RECEIVED", rec.received.get("/cp_walking/footstep_plan", 0), sorted(rec.tapped))
+for n in (rec, controller, planner):
+    n.destroy_node()
+rclpy.shutdown()
+"""
+
+
+def test_a_contained_recorder_keeps_the_planners_plan_when_the_controller_publishes_too(
+        tmp_path: Path) -> None:
+    """The plan topic has two producers: the footstep planner (its own process) and the
+    cp_controller's revisions (in the container). Tapping the controller's publisher must not
+    drop the recorder's subscription, or the planner's plan is lost whenever the controller
+    took it first (1 of 3 full-suite runs under load)."""
+    from test_ros_common import run_probe
+
+    res = run_probe(TAP_PROBE, "-p", f"output:={tmp_path / 'bag'}", "-p",
+                    "topics:=['/cp_walking/footstep_plan']")
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "RECEIVED 1 []" in res.stdout, res.stdout + res.stderr[-2000:]

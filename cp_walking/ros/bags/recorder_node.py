@@ -43,6 +43,7 @@ from cp_walking.ros.bags.topics import (
 )
 from cp_walking.ros.bags.writer import BagExistsError, BagWriter, ThreadedBagWriter
 from cp_walking.ros.bags.writer_process import ProcessBagWriter
+from cp_walking.ros.names import PUBLISHER
 from cp_walking.ros.ros_common import LeanLoop, LoopNode, declare_parameters, run_node
 
 RECORDER_PARAMS = (
@@ -174,23 +175,33 @@ class RecorderNode(LoopNode):
         publish call itself: the CDR bytes it hands to ``publish`` (or the serialized message)
         go to the bag with the publish time, no DDS hop, no take. Covers its existing
         publishers and every one it creates later (the graph nodes create theirs when the
-        plan arrives). A tapped topic's own subscription is dropped (no sample twice)."""
+        plan arrives). A tapped topic's own subscription is dropped (no sample twice), so a
+        topic whose graph producer is another node (:data:`~cp_walking.ros.names.PUBLISHER`)
+        is not tapped: the plan, whose revisions the cp_controller publishes, comes first from
+        the footstep planner, which runs outside (dropping the subscription when the
+        controller created its publisher lost the planner's plan whenever the controller
+        took it first)."""
+        name = node.get_name()
         for pub in list(node.publishers):
-            self._tap(pub)
+            self._tap(pub, name)
         create = node.create_publisher
 
         def create_publisher(*args: Any, **kwargs: Any) -> Publisher:
             pub = create(*args, **kwargs)
-            self._tap(pub)
+            self._tap(pub, name)
             return pub
 
         node.create_publisher = create_publisher  # type: ignore[method-assign]
 
-    def _tap(self, pub: Publisher) -> None:
+    def _tap(self, pub: Publisher, node: str) -> None:
         topic = pub.topic_name
         if (self.wanted and topic not in self.wanted) or (not self.wanted
                                                           and topic in HIDDEN_TOPICS):
             return
+        ns = self.get_namespace().rstrip("/")
+        producer = PUBLISHER.get(topic[len(ns) + 1:] if topic.startswith(ns + "/") else topic)
+        if producer is not None and producer != node:
+            return  # another node's topic: its subscription records both
         cls: Any = pub.msg_type  # rclpy types it as an unbound TypeVar
         msgtype = self.graph.get(topic, f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}")
         try:
