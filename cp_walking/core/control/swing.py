@@ -110,6 +110,21 @@ def terrain_swing_pose(ax: float, ay: float, az: float, ayaw: float, bx: float, 
     return ax + bl * (bx - ax), ay + bl * (by - ay), z, ayaw + bl * _wrap(byaw - ayaw)
 
 
+def terrain_swing_tilt(a: tuple[float, float], b: tuple[float, float],
+                       s: float) -> tuple[float, float]:
+    """(roll, pitch) [rad] of the swing sole at phase s in [0, 1] between the lift-off
+    foothold's ``a`` and the target foothold's ``b`` (inclined soles on a slope): the
+    minimum-jerk blend of :func:`terrain_swing_pose`'s x, y and yaw (between
+    :data:`MOVE_START` and :data:`MOVE_END`), so the sole is ``a`` while it leaves the
+    ground, ``b`` during the last 15 % of the swing (the touch-down), and rotates while it
+    moves across."""
+    if a == b:
+        return a
+    u = min(max((s - MOVE_START) / (MOVE_END - MOVE_START), 0.0), 1.0)
+    bl, _ = min_jerk_blend(u)
+    return a[0] + bl * (b[0] - a[0]), a[1] + bl * (b[1] - a[1])
+
+
 def retarget_offset(s0: float, s: float) -> float:
     """Share in [0, 1] of a footprint move made at swing phase ``s0`` < 1 that the swing foot
     has taken at phase ``s``: b((s - s0) / (1 - s0)), the minimum-jerk blend over the rest of

@@ -27,12 +27,17 @@ from cp_walking.core.control.safe_posture import (
     SafePosture,
     SafePostureConfig,
 )
-from cp_walking.core.control.swing import retarget_offset, swing_pose, terrain_swing_pose
+from cp_walking.core.control.swing import (
+    retarget_offset,
+    swing_pose,
+    terrain_swing_pose,
+    terrain_swing_tilt,
+)
 from cp_walking.core.control.zmp_admittance import ZmpAdmittance
 from cp_walking.core.errors import InputError
 from cp_walking.core.filters import lowpass_gain
 from cp_walking.core.model.analytic_leg_ik import ClosedFormIK
-from cp_walking.core.model.dls_ik import WholeBodyIK
+from cp_walking.core.model.dls_ik import LEVEL, WholeBodyIK
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import ParamsConfig, ParamSpec, retuned
 from cp_walking.core.plan.footsteps import FootstepPlan, footholds_by_side, nearest_foothold
@@ -185,6 +190,10 @@ class WholeBodyStage:
                                         abs(plan.initial_left.y - plan.initial_right.y) / 2)
         self._lift_target = (0.0, 0.0, 0.0)  # its footprint (x, y, yaw) at lift-off
         self._lift_target_z = 0.0  # and its foothold height [m]
+        #: on terrain the soles' (roll, pitch) [rad]: of the feet on the ground (their
+        #: footholds'), at lift-off and of the swing's target foothold
+        self._tilt = {"left": LEVEL[0], "right": LEVEL[0]}
+        self._lift_tilts = (LEVEL[0], LEVEL[0])
         #: footprint moves of the swing in flight: (phase s0, dx, dy, dyaw) each
         self._retargets: list[tuple[float, float, float, float]] = []
         #: the plan revision in force (the CP command names the one of each tick)
@@ -221,11 +230,14 @@ class WholeBodyStage:
 
     def _on_ground(self, side: str, pose: np.ndarray) -> np.ndarray:
         """The sole pose (x, y, z, yaw) put on the ground as the estimator puts its anchor: at
-        z = 0 on the flat floor, else at the height of the nearest foothold of ``side``."""
+        z = 0 on the flat floor, else on the plane of the nearest foothold of ``side`` (its
+        height at (x, y); its roll and pitch are kept for the IK)."""
         x, y, _, yaw = pose.tolist()
         if self._footholds is None:
             return np.array((x, y, 0.0, yaw))
-        return np.array((x, y, nearest_foothold(self._footholds[side], x, y).z, yaw))
+        best = nearest_foothold(self._footholds[side], x, y)
+        self._tilt[side] = (best.roll, best.pitch)
+        return np.array((x, y, best.height_at(x, y), yaw))
 
     def _swing_end(self) -> tuple[float, float, float]:
         """The footprint (x, y, yaw) the foot in flight is heading for."""
@@ -268,6 +280,7 @@ class WholeBodyStage:
             to = step.swing_to
             self._lift_target = (to.x, to.y, to.yaw)
             self._lift_target_z = to.z
+            self._lift_tilts = (self._tilt[side], (to.roll, to.pitch))
             self._retargets = []
         t_land = step.t_start + step.duration - 0.5 * self.schedule.transfer
         s = gait.swing_phase
@@ -278,6 +291,7 @@ class WholeBodyStage:
         else:  # on terrain: lift above the higher foothold, move, descend
             px, py, pz, yaw = terrain_swing_pose(sx, sy, sz, syaw, tx, ty, self._lift_target_z,
                                                  tyaw, s, self.config.swing_height)
+            self._tilt[side] = terrain_swing_tilt(*self._lift_tilts, s)
         for s0, dx, dy, dyaw in self._retargets:  # the footprint moved in flight
             r = retarget_offset(s0, s)
             px, py, yaw = px + r * dx, py + r * dy, yaw + r * dyaw
@@ -364,8 +378,11 @@ class WholeBodyStage:
         left, right = self._feet_targets(state, cmd.gait, tp)
         com_target = np.array((xd, yd, z_world))
         ll, rr = left.tolist(), right.tolist()
+        # on terrain each sole takes its foothold's (roll, pitch) (the swing one blends
+        # between its two footholds'); on the flat floor both are level
+        tilts = LEVEL if self._footholds is None else (self._tilt["left"], self._tilt["right"])
         res = self.ik.solve(com_target, left[:3], ll[3], right[:3], rr[3],
-                            _angle_mean(ll[3], rr[3]), self._q)
+                            _angle_mean(ll[3], rr[3]), self._q, tilts)
         self._q = res.q
         return WholeBodyCommand(res.joints, com_target, v_d, left, right, res.reachable,
                                 res.reason)

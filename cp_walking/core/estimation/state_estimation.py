@@ -304,7 +304,7 @@ class StateEstimator:
     def _ground_at(self, side: str, x: float, y: float) -> tuple[float, tuple[float, float,
                                                                             float] | None]:
         """(z [m], unit normal or None if level) of the plan's foothold of ``side`` nearest
-        to (x, y) [m]."""
+        to (x, y) [m]: its plane's height at (x, y)."""
         assert self._footholds is not None
         best = nearest_foothold(self._footholds[side], x, y)
-        return best.z, best.normal
+        return best.height_at(x, y), best.normal

@@ -13,6 +13,12 @@ p += G (c_d - c(p)) with G the inverse of dc/dp at a nominal stance (finite diff
 construction), warm-started from the previous tick's CoM-pelvis offset, usually one or two
 CoM evaluations per tick. Same interface and result as :class:`kinematics.WholeBodyIK`, which
 stays the general (any model) damped-least-squares solver. Units: m, rad.
+
+An inclined sole (a foothold on a slope: roll and pitch, sole rotation Rz(yaw) Ry(pitch)
+Rx(roll)) is solved by :func:`inclined_leg_angles`, the same knee and ankle angles from the
+vector hip -> ankle in the sole frame, and the hip's yaw, roll and pitch from the rotation
+left between the level pelvis and the thigh (Kajita et al., Introduction to Humanoid
+Robotics, 2014, sec. 2.5). A level sole keeps the :func:`leg_angles` code, bit for bit.
 """
 
 from __future__ import annotations
@@ -25,7 +31,15 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from cp_walking.core.errors import InputError, RobotModelError
-from cp_walking.core.model.dls_ik import UNREACHABLE, IKResult, pose_residual, rot_z
+from cp_walking.core.model.dls_ik import (
+    LEVEL,
+    LEVEL_SOLE,
+    UNREACHABLE,
+    IKResult,
+    pose_residual,
+    rot_z,
+    sole_rotation,
+)
 from cp_walking.core.model.robot_model import N_JOINTS, SIDES, RobotModel
 from cp_walking.core.validation import require_finite, require_positive
 
@@ -107,6 +121,47 @@ def leg_angles(geo: LegGeometry, hip: tuple[float, float, float], pelvis_yaw: fl
     return [hip_yaw, -ankle_roll, -(knee + ankle_pitch), knee, ankle_pitch, ankle_roll], straight
 
 
+def inclined_leg_angles(geo: LegGeometry, hip: tuple[float, float, float], pelvis_yaw: float,
+                        sole: tuple[float, float, float], sole_yaw: float, roll: float,
+                        pitch: float) -> tuple[list[float], bool]:
+    """:func:`leg_angles` for a sole turned by ``roll`` and ``pitch`` [rad] (rotation
+    Rz(sole_yaw) Ry(pitch) Rx(roll)), its centre at ``sole`` (world, m), the hip centre at
+    ``hip`` (world, m), the pelvis level with heading ``pelvis_yaw`` [rad].
+
+    The ankle centre sits ``ankle_to_sole`` along the sole's normal; the knee and the two
+    ankle angles follow from hip - ankle in the sole frame as for a level sole; the hip's
+    yaw, roll and pitch are those of M = Rz(pelvis_yaw)^T R_sole Rx(-ankle roll)
+    Ry(-(knee + ankle pitch)) = Rz(hip yaw) Rx(hip roll) Ry(hip pitch). Returns
+    ``(angles, straight)`` as :func:`leg_angles`."""
+    a, b = geo.thigh, geo.shank
+    r = sole_rotation(sole_yaw, roll, pitch)
+    d = geo.ankle_to_sole
+    ax, ay, az = (sole[0] + r[0][2] * d, sole[1] + r[1][2] * d, sole[2] + r[2][2] * d)
+    vx, vy, vz = hip[0] - ax, hip[1] - ay, hip[2] - az
+    rx = r[0][0] * vx + r[1][0] * vy + r[2][0] * vz  # hip - ankle in the sole frame: R^T v
+    ry = r[0][1] * vx + r[1][1] * vy + r[2][1] * vz
+    rz = r[0][2] * vx + r[1][2] * vy + r[2][2] * vz
+    cos_knee = (rx * rx + ry * ry + rz * rz - a * a - b * b) / (2.0 * a * b)
+    straight = cos_knee > 1.0
+    knee = math.acos(min(max(cos_knee, -1.0), 1.0))
+    ankle_roll = math.atan2(ry, rz)
+    ankle_pitch = (math.atan2(-a * math.sin(knee), a * math.cos(knee) + b)
+                   - math.atan2(rx, math.hypot(ry, rz)))
+    # M = Rz(-pelvis_yaw) R Rx(-ankle_roll) Ry(-(knee + ankle_pitch))
+    cz, sz = math.cos(pelvis_yaw), math.sin(pelvis_yaw)
+    p = (tuple(cz * r[0][j] + sz * r[1][j] for j in range(3)),
+         tuple(-sz * r[0][j] + cz * r[1][j] for j in range(3)), r[2])
+    c6, s6 = math.cos(-ankle_roll), math.sin(-ankle_roll)
+    q = tuple((row[0], row[1] * c6 + row[2] * s6, -row[1] * s6 + row[2] * c6) for row in p)
+    th = -(knee + ankle_pitch)
+    c5, s5 = math.cos(th), math.sin(th)
+    m = tuple((row[0] * c5 - row[2] * s5, row[1], row[0] * s5 + row[2] * c5) for row in q)
+    hip_roll = math.asin(min(max(m[2][1], -1.0), 1.0))
+    hip_yaw = math.atan2(-m[0][1], m[1][1])
+    hip_pitch = math.atan2(-m[2][0], m[2][2])
+    return [hip_yaw, hip_roll, hip_pitch, knee, ankle_pitch, ankle_roll], straight
+
+
 class ClosedFormIK:
     """Whole-body IK for flat soles and a level pelvis: closed-form legs + CoM quasi-Newton.
 
@@ -149,18 +204,24 @@ class ClosedFormIK:
         return np.linalg.inv(jac).tolist()
 
     def _com_at(self, pelvis: list[float], pelvis_yaw: float,
-                soles: tuple[tuple[float, float, float], ...], yaws: tuple[float, float]
+                soles: tuple[tuple[float, float, float], ...], yaws: tuple[float, float],
+                tilts: tuple[tuple[float, float], ...] = LEVEL
                 ) -> tuple[NDArray[np.float64], list[str]]:
         """Fill ``self._q`` for the pelvis at ``pelvis``; return the CoM and the names of the
-        joints clamped at a limit ('<side> knee straight' for a stretched leg)."""
+        joints clamped at a limit ('<side> knee straight' for a stretched leg). ``tilts``:
+        (roll, pitch) [rad] of each sole (left, right); a level one takes :func:`leg_angles`."""
         c, s = math.cos(pelvis_yaw), math.sin(pelvis_yaw)
         px, py, pz = pelvis
         clamped: list[str] = []
         joints: list[float] = []
-        for geo, sole, yaw, side in zip(self.legs, soles, yaws, SIDES, strict=True):
+        for geo, sole, yaw, tilt, side in zip(self.legs, soles, yaws, tilts, SIDES,
+                                              strict=True):
             hx, hy, hz = geo.hip
-            angles, straight = leg_angles(geo, (px + c * hx - s * hy, py + s * hx + c * hy,
-                                                pz + hz), pelvis_yaw, sole, yaw)
+            hip = (px + c * hx - s * hy, py + s * hx + c * hy, pz + hz)
+            if tilt == LEVEL_SOLE:
+                angles, straight = leg_angles(geo, hip, pelvis_yaw, sole, yaw)
+            else:
+                angles, straight = inclined_leg_angles(geo, hip, pelvis_yaw, sole, yaw, *tilt)
             if straight:
                 clamped.append(f"{side} knee straight")
             joints += angles
@@ -201,16 +262,23 @@ class ClosedFormIK:
         right_yaw: float,
         pelvis_yaw: float,
         q_warm: NDArray[np.float64],
+        tilts: tuple[tuple[float, float], tuple[float, float]] = LEVEL,
     ) -> IKResult:
-        """Joint angles with the CoM at ``com`` and both soles flat at the given poses.
+        """Joint angles with the CoM at ``com`` and both soles at the given poses.
 
         Arguments as :meth:`kinematics.WholeBodyIK.solve`; ``q_warm`` (19,) only seeds the
-        CoM - pelvis offset."""
+        CoM - pelvis offset; ``tilts``: (roll, pitch) [rad] of the left and the right sole
+        (rotation Rz(yaw) Ry(pitch) Rx(roll); default both level)."""
         target = tuple(np.asarray(com, dtype=float).tolist())
         soles = (tuple(np.asarray(left_pos, dtype=float).tolist()),
                  tuple(np.asarray(right_pos, dtype=float).tolist()))
         yaws = (float(left_yaw), float(right_yaw))
         pelvis_yaw = float(pelvis_yaw)
+        if tilts is not LEVEL:
+            tilts = tuple((float(r), float(p)) for r, p in tilts)  # type: ignore[assignment]
+            if len(tilts) != 2 or not math.isfinite(sum(sum(t) for t in tilts)):
+                require_finite("tilts", np.asarray(tilts, dtype=float))
+                raise InputError("tilts must be ((roll, pitch), (roll, pitch))")
         if len(target) != 3 or len(soles[0]) != 3 or len(soles[1]) != 3:
             raise InputError("com/left_pos/right_pos must be (3,)")
         if not math.isfinite(sum(target) + sum(soles[0]) + sum(soles[1]) + sum(yaws)
@@ -224,7 +292,7 @@ class ClosedFormIK:
         tol = self.tol_pos
         it = 0
         while True:
-            c, clamped = self._com_at(pelvis, pelvis_yaw, soles, yaws)
+            c, clamped = self._com_at(pelvis, pelvis_yaw, soles, yaws, tilts)
             ex, ey, ez = target[0] - c[0], target[1] - c[1], target[2] - c[2]
             converged = abs(ex) < tol and abs(ey) < tol and abs(ez) < tol  # NaN fails
             if converged or it == self.max_iterations:
@@ -241,7 +309,7 @@ class ClosedFormIK:
         reason = ""
         if clamped:
             residual[:] = pose_residual(self.robot, self._data, q, np.array(target),
-                                        _targets(soles, yaws, pelvis_yaw))
+                                        _targets(soles, yaws, pelvis_yaw, tilts))
             straight = [n.split()[0] for n in clamped if n.endswith("knee straight")]
             if straight:
                 reason = (f"{UNREACHABLE}: leg fully extended (knee straight): "
@@ -256,9 +324,13 @@ class ClosedFormIK:
 
 
 def _targets(soles: tuple[tuple[float, float, float], ...], yaws: tuple[float, float],
-             pelvis_yaw: float) -> tuple[pin.SE3, pin.SE3, pin.SE3]:
+             pelvis_yaw: float, tilts: tuple[tuple[float, float], ...] = ((0.0, 0.0),) * 2
+             ) -> tuple[pin.SE3, pin.SE3, pin.SE3]:
     """Left sole, right sole and pelvis target placements (pelvis translation unused)."""
-    return (pin.SE3(rot_z(yaws[0]), np.array(soles[0])),
-            pin.SE3(rot_z(yaws[1]), np.array(soles[1])),
-            pin.SE3(rot_z(pelvis_yaw), np.zeros(3)))
+    def sole(k: int) -> pin.SE3:
+        if tilts[k] == LEVEL_SOLE:
+            return pin.SE3(rot_z(yaws[k]), np.array(soles[k]))
+        return pin.SE3(np.array(sole_rotation(yaws[k], *tilts[k])), np.array(soles[k]))
+
+    return sole(0), sole(1), pin.SE3(rot_z(pelvis_yaw), np.zeros(3))
 

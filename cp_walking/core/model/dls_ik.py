@@ -77,6 +77,23 @@ def rot_z(yaw: float) -> NDArray[np.float64]:
     return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
 
+def sole_rotation(yaw: float, roll: float, pitch: float) -> tuple[tuple[float, ...], ...]:
+    """Rotation matrix Rz(yaw) Ry(pitch) Rx(roll) [rad] of a sole (rows, world <- sole): the
+    foothold convention of :class:`~cp_walking.core.plan.footsteps.FootPose`."""
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cr, sr = math.cos(roll), math.sin(roll)
+    return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            (-sp, cp * sr, cp * cr))
+
+
+#: a level sole: (roll, pitch) [rad]
+LEVEL_SOLE = (0.0, 0.0)
+#: both soles level: (roll, pitch) [rad] of the left and the right sole (the IKs' default)
+LEVEL: tuple[tuple[float, float], tuple[float, float]] = (LEVEL_SOLE, LEVEL_SOLE)
+
+
 def _fill_task_errors(model: pin.Model, data: pin.Data, frames: tuple[int, int, int],
                       targets: tuple[pin.SE3, pin.SE3, pin.SE3], com: NDArray[np.float64],
                       com_des: NDArray[np.float64], out: NDArray[np.float64]) -> None:
@@ -149,6 +166,7 @@ class WholeBodyIK:
         self._M_r = pin.SE3.Identity()
         self._M_p = pin.SE3.Identity()
         self._yaws = (math.nan,) * 3  # yaws of the three target rotations (NaN: not set yet)
+        self._tilts = LEVEL  # the soles' (roll, pitch) of the previous solve
         self._abs_e = np.zeros(NV)
         self._lo = m.lowerPositionLimit.copy()
         self._hi = m.upperPositionLimit.copy()
@@ -171,12 +189,15 @@ class WholeBodyIK:
         right_yaw: float,
         pelvis_yaw: float,
         q_warm: NDArray[np.float64],
+        tilts: tuple[tuple[float, float], tuple[float, float]] = LEVEL,
     ) -> IKResult:
-        """Solve for q with the CoM at ``com`` and both soles flat at the given poses.
+        """Solve for q with the CoM at ``com`` and both soles at the given poses.
 
         com, left_pos, right_pos: world positions (m) of the CoM and of the sole-bottom centres.
-        left_yaw, right_yaw, pelvis_yaw: yaw angles (rad); feet flat, pelvis level.
+        left_yaw, right_yaw, pelvis_yaw: yaw angles (rad); pelvis level.
         q_warm: previous full pinocchio q (19,) used as the starting point.
+        tilts: (roll, pitch) [rad] of the left and the right sole (rotation Rz(yaw) Ry(pitch)
+        Rx(roll)); default both level.
         """
         com_des = np.array(com, dtype=float)
         lp = np.array(left_pos, dtype=float)
@@ -196,10 +217,19 @@ class WholeBodyIK:
                 ("q_warm", q),
             ):
                 require_finite(name, v)
-        for k, target in enumerate((self._M_l, self._M_r, self._M_p)):
-            if yaws[k] != self._yaws[k]:  # targets keep their yaw for many ticks
-                target.rotation = rot_z(yaws[k])
-        self._yaws = yaws
+        if tilts is not LEVEL or self._tilts is not LEVEL:  # an inclined sole (terrain)
+            tilts = tuple((float(r), float(p)) for r, p in tilts)  # type: ignore[assignment]
+            require_finite("tilts", np.asarray(tilts, dtype=float))
+            for k, target in enumerate((self._M_l, self._M_r)):
+                target.rotation = np.array(sole_rotation(yaws[k], *tilts[k]))
+            self._M_p.rotation = rot_z(yaws[2])
+            self._yaws = (math.nan,) * 3  # level targets are set again from their yaw
+            self._tilts = tilts if tilts != LEVEL else LEVEL
+        else:
+            for k, target in enumerate((self._M_l, self._M_r, self._M_p)):
+                if yaws[k] != self._yaws[k]:  # targets keep their yaw for many ticks
+                    target.rotation = rot_z(yaws[k])
+            self._yaws = yaws
         self._M_l.translation = lp
         self._M_r.translation = rp
         m, d = self.robot.model, self._data

@@ -147,6 +147,15 @@ class FootPose:
         cr, sr = math.cos(self.roll), math.sin(self.roll)
         return cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr
 
+    def height_at(self, x: float, y: float) -> float:
+        """Height [m] of the foothold's plane at (x, y) [m]: z for a level foothold, else z
+        plus the plane's rise from the sole centre to (x, y) (a foot that landed off the
+        centre of an inclined foothold stands that much higher or lower)."""
+        n = self.normal
+        if n is None:
+            return self.z
+        return self.z - (n[0] * (x - self.x) + n[1] * (y - self.y)) / n[2]
+
 
 @dataclass(frozen=True)
 class Footstep:
