@@ -1,10 +1,12 @@
 """Walks on terrain in-process (issue 21): the stages with the plan's footholds (estimator
 anchor, feet on their footholds, terrain swing, CoM following the support height) walk 5 cm
-stairs up and down and +-2 cm random blocks with both laws; the higher stairs and the slopes
-are not walked yet (README "Terrain")."""
+stairs up and down, a 3 deg slope up and down (the soles at the footholds' pitch) and +-2 cm
+random blocks with both laws; the higher stairs and the 10 deg slope are not walked yet
+(README "Terrain")."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +22,8 @@ CASES = {
     "stairs_up_5cm": lambda: generate.stairs(0.05, 0.30, 4),
     "stairs_down_5cm": lambda: generate.stairs(0.05, 0.30, 4, down=True),
     "blocks_2cm": lambda: generate.blocks(0.02, 1),
+    "slope_up_3deg": lambda: generate.slope(math.radians(3.0), 2.0),
+    "slope_down_3deg": lambda: generate.slope(math.radians(3.0), 2.0, down=True),
 }
 
 
