@@ -96,6 +96,18 @@ class LegGeometry:
                            ankle_to_sole=float(-sole.placement.translation[2]))
 
 
+def _knee_and_ankle(a: float, b: float, rx: float, ry: float, rz: float
+                    ) -> tuple[float, float, float, bool]:
+    """(knee, ankle pitch, ankle roll [rad], straight) of a leg of thigh ``a`` and shank ``b``
+    [m] whose hip lies at (rx, ry, rz) [m] from the ankle centre in the sole frame; straight:
+    the hip is beyond the stretched leg (the knee is then 0)."""
+    cos_knee = (rx * rx + ry * ry + rz * rz - a * a - b * b) / (2.0 * a * b)
+    knee = math.acos(min(max(cos_knee, -1.0), 1.0))
+    ankle_pitch = (math.atan2(-a * math.sin(knee), a * math.cos(knee) + b)
+                   - math.atan2(rx, math.hypot(ry, rz)))
+    return knee, ankle_pitch, math.atan2(ry, rz), cos_knee > 1.0
+
+
 def leg_angles(geo: LegGeometry, hip: tuple[float, float, float], pelvis_yaw: float,
                sole: tuple[float, float, float], sole_yaw: float) -> tuple[list[float], bool]:
     """Six joint angles [rad] (yaw, roll, pitch, knee, ankle pitch, ankle roll) that put a flat
@@ -110,12 +122,7 @@ def leg_angles(geo: LegGeometry, hip: tuple[float, float, float], pelvis_yaw: fl
     dx, dy = hip[0] - sole[0], hip[1] - sole[1]
     rx, ry = c * dx + s * dy, c * dy - s * dx  # hip - ankle in the sole frame
     rz = hip[2] - sole[2] - geo.ankle_to_sole
-    cos_knee = (rx * rx + ry * ry + rz * rz - a * a - b * b) / (2.0 * a * b)
-    straight = cos_knee > 1.0
-    knee = math.acos(min(max(cos_knee, -1.0), 1.0))
-    ankle_roll = math.atan2(ry, rz)
-    ankle_pitch = (math.atan2(-a * math.sin(knee), a * math.cos(knee) + b)
-                   - math.atan2(rx, math.hypot(ry, rz)))
+    knee, ankle_pitch, ankle_roll, straight = _knee_and_ankle(a, b, rx, ry, rz)
     dyaw = sole_yaw - pelvis_yaw
     hip_yaw = math.atan2(math.sin(dyaw), math.cos(dyaw))
     return [hip_yaw, -ankle_roll, -(knee + ankle_pitch), knee, ankle_pitch, ankle_roll], straight
@@ -141,12 +148,7 @@ def inclined_leg_angles(geo: LegGeometry, hip: tuple[float, float, float], pelvi
     rx = r[0][0] * vx + r[1][0] * vy + r[2][0] * vz  # hip - ankle in the sole frame: R^T v
     ry = r[0][1] * vx + r[1][1] * vy + r[2][1] * vz
     rz = r[0][2] * vx + r[1][2] * vy + r[2][2] * vz
-    cos_knee = (rx * rx + ry * ry + rz * rz - a * a - b * b) / (2.0 * a * b)
-    straight = cos_knee > 1.0
-    knee = math.acos(min(max(cos_knee, -1.0), 1.0))
-    ankle_roll = math.atan2(ry, rz)
-    ankle_pitch = (math.atan2(-a * math.sin(knee), a * math.cos(knee) + b)
-                   - math.atan2(rx, math.hypot(ry, rz)))
+    knee, ankle_pitch, ankle_roll, straight = _knee_and_ankle(a, b, rx, ry, rz)
     # M = Rz(-pelvis_yaw) R Rx(-ankle_roll) Ry(-(knee + ankle_pitch))
     cz, sz = math.cos(pelvis_yaw), math.sin(pelvis_yaw)
     p = (tuple(cz * r[0][j] + sz * r[1][j] for j in range(3)),
