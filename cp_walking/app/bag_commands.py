@@ -92,6 +92,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     node stalled and the plan's steps were not all walked (a ``STALLED:`` line)."""
     from cp_walking.app.evaluation import video  # first: it picks MuJoCo's GL backend
     from cp_walking.app.evaluation.bag_report import report
+    from cp_walking.app.evaluation.metrics import stalled_short
     from cp_walking.app.evaluation.table import print_table
 
     try:
@@ -144,7 +145,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         return 3
     if metrics["fell"]:
         return 1
-    if metrics["stalled_nodes"] and metrics["steps_completed"] < metrics["steps_planned"]:
+    if stalled_short(metrics) is not None:
         return 3  # standing, not walked: as the launcher's exit code
     return 0
 

@@ -6,7 +6,9 @@ report``: each fills a :class:`WalkLog` (one row per 1 ms tick) and calls :func:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -252,3 +254,15 @@ def fall_metrics(detected: tuple[int, str] | None, ground_truth_tick: int | None
         if gt_t is not None:
             out["fall_lead_time_s"] = gt_t - t
     return out
+
+
+def stalled_short(metrics: Mapping[str, Any]) -> str | None:
+    """Why a run that did not fall is no walk, or None: a node stalled (``stalled_nodes``, the
+    first found) and the controllers walked fewer than the planned steps. The exit reason of
+    ``launch`` and ``report`` alike (both exit 3 then)."""
+    stalled = metrics.get("stalled_nodes") or {}
+    if metrics["fell"] or not stalled or metrics["steps_completed"] >= metrics["steps_planned"]:
+        return None
+    node, st = next(iter(stalled.items()))
+    return (f"node '{node}' stalled after tick {st['last_tick']}: steps "
+            f"{metrics['steps_completed']} of {metrics['steps_planned']} walked")

@@ -35,6 +35,7 @@ from cp_walking.app.evaluation.metrics import (
     WalkLog,
     fall_metrics,
     log_from_rows,
+    stalled_short,
     walk_metrics,
 )
 from cp_walking.app.launch.processes import (
@@ -628,12 +629,9 @@ def run_launch(plan_path: str | Path, controller: str = "extended", mode: str = 
     result.metrics = m
     if result.code in (0, 1):
         result.code = 1 if m["fell"] else 0
-    if result.code == 0 and obs.stall.stalled and m["steps_completed"] < n_steps:
+    if result.code == 0 and (short := stalled_short(m)) is not None:
         # standing, but not walked: a node stalled and the controllers never ran the rest
-        node, st = next(iter(obs.stall.stalled.items()))
-        result.code, result.message = 3, (
-            f"node '{node}' stalled after tick {st['last_tick']}: steps "
-            f"{m['steps_completed']} of {n_steps} walked")
+        result.code, result.message = 3, short
         m["exit_reason"] = result.message
         say(f"ERROR: {result.message}")
     if rec is not None:
