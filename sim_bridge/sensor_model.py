@@ -33,7 +33,7 @@ stands still and tick 0's own state is reported.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -119,18 +119,24 @@ class SensorModel:
         self._rng = np.random.default_rng(c.sensor_seed)
         offsets = self._rng.standard_normal(17)  # tilt (2), gyro bias (3), F/T left, right
         self._tilt = [c.imu_tilt_accuracy * float(v) for v in offsets[0:2]]
-        self._bias = [c.imu_bias_stability * float(v) for v in offsets[2:5]]
-        self._ft_offset = {
-            "left": (c.ft_force_offset * offsets[5:8], c.ft_torque_offset * offsets[8:11]),
-            "right": (c.ft_force_offset * offsets[11:14], c.ft_torque_offset * offsets[14:17]),
-        }
+        self._bias = np.array([c.imu_bias_stability * float(v) for v in offsets[2:5]])
+        # the F/T offsets and noise scales in the order (left f, left t, right f, right t)
+        fo, to = c.ft_force_offset, c.ft_torque_offset
+        self._ft_offset = np.concatenate((fo * offsets[5:8], to * offsets[8:11],
+                                          fo * offsets[11:14], to * offsets[14:17]))
+        fn, tn = c.ft_force_noise, c.ft_torque_noise
+        self._ft_noise = np.array([fn] * 3 + [tn] * 3 + [fn] * 3 + [tn] * 3)
         self._e = [self._tilt[0], self._tilt[1], 0.0]  # orientation error [rad], world axes
         self._res = 2.0 * math.pi / 2.0 ** c.encoder_bits
         self._q_prev: np.ndarray | None = None
         self._t_prev = 0.0
 
     def measure(self, frame: SensorFrame) -> SensorFrame:
-        """The frame as the robot's sensors would report it (unchanged with ideal sensors)."""
+        """The frame as the robot's sensors would report it (unchanged with ideal sensors).
+
+        A few array operations per tick (the 1 kHz path): the four F/T vectors are offset and
+        noised as one 12-vector, and the returned frame's force and torque fields are views
+        of it."""
         c = self.config
         if c.ideal_sensors:
             return frame
@@ -144,18 +150,20 @@ class SensorModel:
         # white noise of this tick: gyro (3), accelerometer (3), left F/T (6), right F/T (6)
         n = self._rng.standard_normal(18)
         rate_sd = c.imu_noise_density * math.sqrt(1.0 / dt) if dt > 0.0 else 0.0
-        gyro_err = [self._bias[k] + rate_sd * float(n[k]) for k in range(3)]
+        gyro_err = self._bias + rate_sd * n[0:3]
+        ex, ey, ez = gyro_err.tolist()
         e = self._e
-        for k in range(3):
-            e[k] += gyro_err[k] * dt
+        e[0] += ex * dt
+        e[1] += ey * dt
+        e[2] += ez * dt
         quat = np.array(_quat_mul(_quat_of_rotvec(e), np.asarray(frame.imu_quat).tolist()))
         gyro = np.asarray(frame.imu_gyro, dtype=float) + gyro_err
         acc_sd = c.imu_accel_noise_density * math.sqrt(1.0 / dt) if dt > 0.0 else 0.0
         acc = np.asarray(frame.imu_acc, dtype=float) + acc_sd * n[3:6]
-        (lf0, lt0), (rf0, rt0) = self._ft_offset["left"], self._ft_offset["right"]
-        lf = np.asarray(frame.left_force, dtype=float) + lf0 + c.ft_force_noise * n[6:9]
-        lt = np.asarray(frame.left_torque, dtype=float) + lt0 + c.ft_torque_noise * n[9:12]
-        rf = np.asarray(frame.right_force, dtype=float) + rf0 + c.ft_force_noise * n[12:15]
-        rt = np.asarray(frame.right_torque, dtype=float) + rt0 + c.ft_torque_noise * n[15:18]
-        return replace(frame, q=q, dq=dq, imu_quat=quat, imu_gyro=gyro, imu_acc=acc,
-                       left_force=lf, left_torque=lt, right_force=rf, right_torque=rt)
+        ft = np.concatenate((frame.left_force, frame.left_torque, frame.right_force,
+                             frame.right_torque), dtype=float)
+        ft += self._ft_offset
+        ft += self._ft_noise * n[6:18]
+        return SensorFrame(t=frame.t, q=q, dq=dq, imu_quat=quat, imu_gyro=gyro, imu_acc=acc,
+                           left_force=ft[0:3], left_torque=ft[3:6], right_force=ft[6:9],
+                           right_torque=ft[9:12])

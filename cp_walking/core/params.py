@@ -17,6 +17,7 @@ from typing import Any, Self
 import yaml
 
 from cp_walking.core.errors import ParameterError
+from cp_walking.description.yaml_text import parse_yaml
 
 PACKAGE = "cp_walking"
 
@@ -201,6 +202,19 @@ def node_section(data: Mapping[str, Any], node: str) -> Any:
     return {}
 
 
+def parsed_params_file(path: str | Path) -> Any:  # noqa: ANN401 - whatever the YAML holds
+    """The parsed content of the params YAML file ``path`` (a deep copy: callers may change
+    it). A walk builds its stages from one file many times (one section per node and
+    stage); the file is read each time but parsed once per content
+    (:func:`~cp_walking.description.yaml_text.parse_yaml`), so an edited file is parsed
+    again. ParameterError if it is not valid YAML."""
+    text = Path(path).read_text()
+    try:
+        return parse_yaml(text) or {}
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+
+
 def load_node_params(node: str, specs: tuple[ParamSpec, ...],
                      path: str | Path = DEFAULT_PARAMS_FILE,
                      overrides: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -208,10 +222,7 @@ def load_node_params(node: str, specs: tuple[ParamSpec, ...],
 
     As rclpy does, the values of the shared ``/**`` section apply first (those ``node``
     declares), then the node's own section, then ``overrides``."""
-    try:
-        data = yaml.safe_load(Path(path).read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    data = parsed_params_file(path)
     if not isinstance(data, dict):
         raise ParameterError(f"{path}: a params file maps node names to sections")
     section = node_section(data, node)

@@ -42,6 +42,8 @@ from typing import Any
 
 import yaml
 
+from cp_walking.description.yaml_text import parse_yaml
+
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
 DEFAULT_ROBOT = "biped"
 SIDES: tuple[str, str] = ("left", "right")
@@ -176,7 +178,7 @@ def load_robot(name_or_path: str | Path | None = None) -> RobotDescription:
     the file and the field if it is unusable (the model file must exist)."""
     path = robot_yaml(name_or_path)
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+        raw = parse_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise RobotDescriptionError(f"robot YAML {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
