@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from itertools import accumulate
 from typing import Any
 
 import numpy as np
@@ -58,6 +59,11 @@ LOG_COLUMNS = {
     "plan_revision": 1, "sole_tilt": 1, "sole_edge": 1,
 }
 
+#: the log's row width and each column's slice of a row
+LOG_WIDTH = sum(LOG_COLUMNS.values())
+LOG_SLICES = {k: slice(end - w, end) for (k, w), end
+              in zip(LOG_COLUMNS.items(), accumulate(LOG_COLUMNS.values()), strict=True)}
+
 
 @dataclass
 class WalkLog:
@@ -67,17 +73,35 @@ class WalkLog:
     #: (first, last) sim time [s] of the stepping phase: from the first step's start to the
     #: last step's end (the plan window without its initial stance and final rest)
     stepping: tuple[float, float] = (np.nan, np.nan)
+    #: per column (:data:`LOG_COLUMNS`) a (capacity, width) view of one row buffer
     data: dict[str, np.ndarray] = field(init=False)
     n: int = 0
 
     def __post_init__(self) -> None:
-        self.data = {k: np.zeros((self.capacity, w)) for k, w in LOG_COLUMNS.items()}
+        self._rows = np.zeros((self.capacity, LOG_WIDTH))
+        self._views()
+
+    def _views(self) -> None:
+        self.data = {k: self._rows[:, sl] for k, sl in LOG_SLICES.items()}
+
+    def __getstate__(self) -> dict[str, Any]:  # pickled once: the views are rebuilt
+        return {k: v for k, v in self.__dict__.items() if k != "data"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._views()
 
     def append(self, **values: object) -> None:
         """Store one tick; every column of :data:`LOG_COLUMNS` must be given."""
         k = self.n
         for name, arr in self.data.items():
             arr[k] = values[name]
+        self.n += 1
+
+    def append_row(self, row: list[float]) -> None:
+        """Store one tick given as :data:`LOG_WIDTH` floats in the order of
+        :data:`LOG_COLUMNS` (the loop's path: one assignment instead of one per column)."""
+        self._rows[self.n] = row
         self.n += 1
 
     def column(self, name: str) -> np.ndarray:
@@ -108,6 +132,9 @@ class WalkLogger:
         #: on terrain (False: the flat floor, ground z = 0) the true CP takes omega of the
         #: CoM height above the planned stance foothold (:meth:`ground_height`)
         self.terrain = footholds_by_side(plan) is not None
+        #: the support region of the previous row's soles in contact, and its key
+        self._region_key: tuple[Any, Any] | None = None
+        self._region: tuple[Any, list[float], list[float]] = (None, [], [])
         self._feet_z = (plan.initial_height,
                         0.5 * (self.schedule.final_left.z + self.schedule.final_right.z))
 
@@ -134,27 +161,34 @@ class WalkLogger:
         cp_true = com_true[:2] + v_true[:2] / np.sqrt(self.g / z)
         contact = state.contact
         lf, rf = state.left_foot.tolist(), state.right_foot.tolist()
-        region = support_region((lf[0], lf[1], lf[3]) if contact.left else None,
-                                (rf[0], rf[1], rf[3]) if contact.right else None,
-                                *self.half_sole)
-        verts = region.verts
+        key = ((lf[0], lf[1], lf[3]) if contact.left else None,
+               (rf[0], rf[1], rf[3]) if contact.right else None)
+        if key != self._region_key:  # the soles moved (in single support they repeat)
+            region = support_region(*key, *self.half_sole)
+            verts = region.verts
+            nan2 = [np.nan, np.nan]
+            self._region = (region, [min(v[0] for v in verts), min(v[1] for v in verts)]
+                            if verts else nan2,
+                            [max(v[0] for v in verts), max(v[1] for v in verts)]
+                            if verts else nan2)
+            self._region_key = key
+        region, sp_lo, sp_hi = self._region
         zx, zy = state.zmp.tolist()
         dx, dy = cmd.zmp_desired.tolist()
-        in_sp = bool(verts) and state.zmp_valid and region.contains(zx, zy, tol=1e-3)
-        des_in = bool(verts) and region.contains(dx, dy, tol=1e-9)
+        has = bool(region.verts)
+        in_sp = has and state.zmp_valid and region.contains(zx, zy, tol=1e-3)
+        des_in = has and region.contains(dx, dy, tol=1e-9)
         tp = state.t - self.walk_start
-        self.log.append(
-            t=state.t, com=state.com, com_true=com_true, cp=state.cp, cp_true=cp_true,
-            xi_d=cmd.xi_d, xi_target=cmd.xi_target, zmp=state.zmp, zmp_valid=state.zmp_valid,
-            zmp_desired=cmd.zmp_desired, zmp_projected=cmd.zmp_projected,
-            projected=cmd.projected, contact=float(contact.value != "none"),
-            zmp_in_support=in_sp, zmp_desired_in_support=des_in, com_cmd=com_cmd_xy,
-            ik_ok=ik_ok, fallen=fallen, in_window=0.0 <= tp <= self.walk_end - self.walk_start,
-            steps_completed=self.schedule.steps_completed(tp),
-            sp_lo=(min(v[0] for v in verts), min(v[1] for v in verts)) if verts else np.nan,
-            sp_hi=(max(v[0] for v in verts), max(v[1] for v in verts)) if verts else np.nan,
-            plan_revision=cmd.plan_revision, sole_tilt=sole[0], sole_edge=sole[1],
-        )
+        cx, cy = np.asarray(com_cmd_xy, dtype=float).tolist()
+        # one row in the order of LOG_COLUMNS
+        self.log.append_row([
+            state.t, *state.com.tolist(), *com_true.tolist(), *state.cp.tolist(),
+            *cp_true.tolist(), *cmd.xi_d.tolist(), *cmd.xi_target.tolist(), zx, zy,
+            float(state.zmp_valid), dx, dy, *cmd.zmp_projected.tolist(), float(cmd.projected),
+            float(contact.value != "none"), float(in_sp), float(des_in), cx, cy, float(ik_ok),
+            float(fallen), float(0.0 <= tp <= self.walk_end - self.walk_start),
+            float(self.schedule.steps_completed(tp)), *sp_lo, *sp_hi,
+            float(cmd.plan_revision), float(sole[0]), float(sole[1])])
 
 
 def log_from_rows(plan: FootstepPlan, walk_start: float, rows: dict[str, np.ndarray],

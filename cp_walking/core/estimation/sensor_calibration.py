@@ -98,9 +98,10 @@ class FtRezero:
         self._settle = int(round(REZERO_SETTLE_S / dt))
         self._min = int(round(REZERO_MIN_S / dt))
 
-    def update(self, reading: list[float], unloaded: list[float], in_contact: bool,
+    def update(self, reading: list[float], unloaded: list[float] | None, in_contact: bool,
                elapsed: int = 1) -> None:
-        """Account one tick (``elapsed`` ticks after the previous one)."""
+        """Account one tick (``elapsed`` ticks after the previous one); ``unloaded`` may be
+        None while the foot is in contact (it is only read in the air)."""
         if in_contact:
             if self._airborne and self._n >= self._min:
                 self.offset = [s / self._n for s in self._sum]
@@ -110,6 +111,7 @@ class FtRezero:
         self._airborne += elapsed
         if self._airborne > self._settle:
             s = self._sum
+            assert unloaded is not None, "an airborne foot needs its unloaded reading"
             for k in range(6):
                 s[k] += reading[k] - unloaded[k]
             self._n += 1

@@ -135,6 +135,7 @@ class StateEstimator:
             z, self._anchor_normal = self._ground_at("left", x, y)
             self.anchor_pose = (x, y, z, yaw)
         self._q = pin.neutral(robot.model)
+        self._imu_quat = [1.0, 0.0, 0.0, 0.0]  # this tick's IMU quaternion (w, x, y, z)
         self._com_prev: list[float] | None = None
         self._t_prev = -math.inf  # time of the previous frame [s]
         self._vel = [0.0, 0.0, 0.0]
@@ -159,7 +160,7 @@ class StateEstimator:
         position of B (``offset``) puts the anchor sole at its known ground pose. Returns the
         CoM about B, the sole and sensor placements (about B) and ``offset``."""
         # q_base = normalized(q_imu) * q_imu_in_base^-1 (Hamilton product, plain floats)
-        aw, ax, ay, az = np.asarray(frame.imu_quat, dtype=float).tolist()
+        aw, ax, ay, az = self._imu_quat
         n = math.sqrt(aw * aw + ax * ax + ay * ay + az * az)
         aw, ax, ay, az = self.tilt.apply(aw / n, ax / n, ay / n, az / n)
         bw, bx, by, bz = self._q_base_in_imu
@@ -215,6 +216,7 @@ class StateEstimator:
         if n < 1:
             raise EstimationError(f"sensor frame at t = {t} s is not after the previous one "
                                   f"(t = {self._t_prev} s): repeated or out of order")
+        self._imu_quat = np.asarray(frame.imu_quat, dtype=float).tolist()
         com0, soles, sensors, offset = self._kinematics(frame)
         ox, oy, oz = offset
         com = [com0[0] + ox, com0[1] + oy, com0[2] + oz]
@@ -227,17 +229,24 @@ class StateEstimator:
             px, py, pz = sole.translation.tolist()
             feet[side] = [px + ox, py + oy, pz + oz, _yaw(sole.rotation)]
         # foot wrenches in world axes about B, which sits at ``offset`` in the world
-        raw = {"left": frame.left_force.tolist() + frame.left_torque.tolist(),
-               "right": frame.right_force.tolist() + frame.right_torque.tolist()}
-        wrench = raw if self.ft_offsets is None else {
-            s: [v - o for v, o in zip(raw[s], self.ft_offsets[s].offset, strict=True)]
-            for s in _SIDES}
-        fl, tl = self._ground_reaction(wrench["left"], sensors["left"])
-        fr, tr = self._ground_reaction(wrench["right"], sensors["right"])
+        raw_l = frame.left_force.tolist() + frame.left_torque.tolist()
+        raw_r = frame.right_force.tolist() + frame.right_torque.tolist()
+        rezero = self.ft_offsets
+        if rezero is None:
+            wl, wr = raw_l, raw_r
+        else:
+            ol, orr = rezero["left"].offset, rezero["right"].offset
+            wl = [v - o for v, o in zip(raw_l, ol, strict=True)]
+            wr = [v - o for v, o in zip(raw_r, orr, strict=True)]
+        fl, tl = self._ground_reaction(wl, sensors["left"])
+        fr, tr = self._ground_reaction(wr, sensors["right"])
         contact = self.contact.update(fl[2], fr[2])
-        if self.ft_offsets is not None:
-            for side, on in (("left", contact.left), ("right", contact.right)):
-                self.ft_offsets[side].update(raw[side], self._unloaded(sensors[side]), on, n)
+        if rezero is not None:  # the unloaded reading is only needed by a foot in the air
+            on = contact.left
+            rezero["left"].update(raw_l, None if on else self._unloaded(sensors["left"]), on, n)
+            on = contact.right
+            rezero["right"].update(raw_r, None if on else self._unloaded(sensors["right"]),
+                                   on, n)
         if (contact.left if self.anchor == "left" else contact.right):
             self.tilt.update(soles[self.anchor].rotation.tolist(), n, self._anchor_normal)
         ground = self.anchor_pose[2]  # the ground plane: the anchor foothold's height
@@ -268,19 +277,20 @@ class StateEstimator:
             z_ddot, moments = self._z_ddot, m
         else:
             z_ddot, moments = -self.g, [0.0, 0.0]
+        # the vector fields as views of one new array (one allocation per tick)
+        v = np.array([*com, *vel, *cp, *moments, *feet["left"], *feet["right"]])
         state = EstimatedState(
-            t=frame.t, com=np.array(com), com_vel=np.array(vel), cp=np.array(cp),
+            t=frame.t, com=v[0:3], com_vel=v[3:6], cp=v[6:8],
             omega=omega_t, zmp=zmp.zmp, zmp_valid=zmp.valid, force=force, z_ddot=z_ddot,
-            moment_terms=np.array(moments), contact=contact,
-            left_foot=np.array(feet["left"]), right_foot=np.array(feet["right"]),
-            anchor_left=self.anchor == "left", tilt=self._tilt(frame))
+            moment_terms=v[8:10], contact=contact, left_foot=v[10:14], right_foot=v[14:18],
+            anchor_left=self.anchor == "left", tilt=self._tilt())
         self._maybe_switch_anchor(contact, feet)
         return state
 
-    def _tilt(self, frame: SensorFrame) -> float:
-        """Pelvis tilt [rad] of the IMU's own attitude, without the stance-foot correction
+    def _tilt(self) -> float:
+        """Pelvis tilt [rad] of this tick's IMU attitude, without the stance-foot correction
         (which assumes that foot flat: it would hide a robot tipping over a sole edge)."""
-        w, x, y, z = np.asarray(frame.imu_quat, dtype=float).tolist()
+        w, x, y, z = self._imu_quat
         n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
         return base_tilt((w * n, x * n, y * n, z * n), self._q_base_in_imu)
 

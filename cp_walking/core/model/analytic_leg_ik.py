@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import sub
 
 import numpy as np
 import pinocchio as pin
@@ -184,6 +185,7 @@ class ClosedFormIK:
         #: left and right leg (SIDES order)
         self.legs = tuple(LegGeometry.from_model(robot, s) for s in SIDES)
         self._limits = tuple(zip(robot.q_lower.tolist(), robot.q_upper.tolist(), strict=True))
+        self._lower, self._upper = robot.q_lower.tolist(), robot.q_upper.tolist()
         self._q = np.zeros(7 + N_JOINTS)
         self._warm_q: NDArray[np.float64] | None = None  # q of the previous solve ...
         self._warm_offset = (0.0, 0.0, 0.0)  # ... and its CoM - pelvis offset (world),
@@ -227,11 +229,14 @@ class ClosedFormIK:
             if straight:
                 clamped.append(f"{side} knee straight")
             joints += angles
-        for i, (lo, hi) in enumerate(self._limits):
-            v = joints[i]
-            if v < lo or v > hi:
-                joints[i] = min(max(v, lo), hi)
-                clamped.append(self.robot.joint_names[i])
+        # all within limits (two C-level reductions; a NaN fails both tests), else clamp
+        if not (min(map(sub, joints, self._lower)) >= 0.0
+                and max(map(sub, joints, self._upper)) <= 0.0):
+            for i, (lo, hi) in enumerate(self._limits):
+                v = joints[i]
+                if v < lo or v > hi:
+                    joints[i] = min(max(v, lo), hi)
+                    clamped.append(self.robot.joint_names[i])
         q = self._q
         q[:] = (*pelvis, 0.0, 0.0, math.sin(0.5 * pelvis_yaw), math.cos(0.5 * pelvis_yaw),
                 *joints)
