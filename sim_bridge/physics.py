@@ -170,10 +170,21 @@ class BipedSim:
         return float(np.min(self.data.geom_xpos[g][2] + (corners * half) @ R[2]))
 
     def step(self, q_command: NDArray[np.float64]) -> None:
-        """Set the 12 position targets (rad, clipped to ctrlrange) and advance one time step."""
+        """Set the 12 position targets (rad, clipped to ctrlrange) and advance one time step
+        (:meth:`command`, then :meth:`advance`)."""
+        self.command(q_command)
+        mujoco.mj_step(self.model, self.data)
+
+    def command(self, q_command: NDArray[np.float64]) -> None:
+        """Set the 12 position targets (rad, clipped to ctrlrange); InputError if one is not
+        finite."""
         if not np.isfinite(q_command).all():
             raise InputError(f"q_command is not finite: {q_command!r}")
         np.clip(q_command, self._ctrl_lo, self._ctrl_hi, out=self.data.ctrl)
+
+    def advance(self) -> None:
+        """One time step of the physics (``mj_step``) towards the targets set last (the
+        benchmark times it apart from the rest of a tick)."""
         mujoco.mj_step(self.model, self.data)
 
     def body_id(self, name: str) -> int:

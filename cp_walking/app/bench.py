@@ -1,11 +1,13 @@
 """``cp-walking bench``: the 1 kHz loop's costs and the control quality, in one run.
 
 Measures, side by side on the same (shared, noisy) machine: per-stage core compute on recorded
-sensor frames, the in-process real-time factor, its scaling with the plan length, the ROS graph
-in lockstep (RTF, CPU per node, sensor->command latency) and in real time (rate, period jitter,
-latency, unanswered ticks), the recording overhead, the whole paper walk in real time
-(composed), and the walk quality of ``run_walk`` per plan and CP law (eqs. (5) LIP and
-(17)-(18) extended). Prints figures; asserts nothing.
+sensor frames, the in-process real-time factor and the loop's tick against ``mj_step`` timed
+in the same run (``tick_over_mj_step``), its scaling with the plan length, the ROS graph in
+lockstep (RTF, CPU per node, sensor->command latency, and the per-hop waterfall of one traced
+run: :mod:`cp_walking.app.waterfall`) and in real time (rate, period jitter, latency,
+unanswered ticks), the recording overhead, the whole paper walk in real time (composed), the
+walks per second of ``cp-walking campaign``, and the walk quality of ``run_walk`` per plan and
+CP law (eqs. (5) LIP and (17)-(18) extended). Prints figures; asserts nothing.
 Times in us (1 tick = 1000 us), RTF = sim seconds per wall second.
 """
 
@@ -61,8 +63,10 @@ def closed_loop(plan: FootstepPlan, controller: str, n: int,
                 robot: str | None = None) -> dict[str, float]:
     """Run the in-process loop (sensors, three stages, physics) for ``n`` ticks.
 
-    Returns the RTF and the stage compute per tick [us]; appends the sensor frames to
-    ``frames`` when given (for :func:`core_timing`)."""
+    Returns the RTF, the stage compute per tick [us], the whole tick's and ``mj_step``'s
+    median wall time [us] and their ratio ``tick_over_mj_step`` (how much the loop adds to
+    the physics, measured in the same run); appends the sensor frames to ``frames`` when
+    given (for :func:`core_timing`)."""
     from cp_walking.app.runner import build_stages
     from cp_walking.core.params import load_node_params
     from sim_bridge.config import SIM_BRIDGE_PARAMS
@@ -73,21 +77,28 @@ def closed_loop(plan: FootstepPlan, controller: str, n: int,
     sensors = SensorModel(SensorModelConfig.from_params(
         load_node_params("sim_bridge", SIM_BRIDGE_PARAMS, params_file)))
     sim = sim_for(st)
-    comp = np.zeros(n)
+    comp, tick, phys = np.zeros(n), np.zeros(n), np.zeros(n)
     pc = time.perf_counter_ns
     t0 = pc()
     for k in range(n):
+        start = pc()
         frame = sensors.measure(read_sensor_frame(sim, stamp_to_seconds(k * TICK_NS)))
         if frames is not None:
             frames.append(frame)
         a = pc()
         s = st.estimator.update(frame)
         wb = st.whole_body.update(s, st.cp.update(s))
-        comp[k] = (pc() - a) * 1e-3
-        sim.step(wb.joints)
+        b = pc()
+        sim.command(wb.joints)
+        c = pc()
+        sim.advance()
+        end = pc()
+        comp[k], phys[k], tick[k] = (b - a) * 1e-3, (end - c) * 1e-3, (end - start) * 1e-3
     wall = (pc() - t0) * 1e-9
+    tick_us, mj_us = float(np.median(tick)), float(np.median(phys))
     return {"rtf": n * TICK_NS * 1e-9 / wall, "compute_us_median": float(np.median(comp)),
-            "compute_us_p99": float(np.percentile(comp, 99))}
+            "compute_us_p99": float(np.percentile(comp, 99)), "tick_us_median": tick_us,
+            "mj_step_us_median": mj_us, "tick_over_mj_step": tick_us / mj_us}
 
 
 def _timed(fn: Callable, acc: list[int]) -> Callable:
@@ -332,6 +343,9 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
     out["core_tick_us_median"] = core["total"]["median"]
     out["core_tick_us_p99"] = core["total"]["p99"]
     out["inprocess_rtf"] = loop["rtf"]
+    out["inprocess_tick_us_median"] = loop["tick_us_median"]
+    out["mj_step_us_median"] = loop["mj_step_us_median"]
+    out["tick_over_mj_step"] = loop["tick_over_mj_step"]
     say("messages: state and CP command codec (typed vs the labelled arrays before)")
     out["message_codec"] = message_codec_figures(*_walk_rows(paper, frames, robot),
                                                  n=500 if tiny else 20000)
@@ -372,13 +386,47 @@ def run_bench(quick: bool = False, skip_graph: bool = False,
             else:
                 out[f"record_overhead_reason{suffix}"] = (f"recording run failed: "
                                                           f"{recorded['messages']}")
+        say("waterfall: one traced lockstep run, one process per node (cp_walking.app."
+            "waterfall)")
+        from cp_walking.app.waterfall import traced_lockstep
+
+        out["graph_waterfall"] = traced_lockstep(dur, robot)
         say("real-time walk: the whole paper plan, --mode realtime --compose all")
         out["realtime_walk"] = realtime_walk("all", robot)
     else:
         out["graph_skipped_reason"] = "--no-graph"
+    say("campaign: walks per second of cp-walking campaign (paper plan, both laws)")
+    out["campaign"] = campaign_throughput(1 if tiny else 2 if quick else 4)
+    out["campaign_walks_per_s"] = out["campaign"]["walks_per_s"]
     say("quality: run_walk per plan and controller")
     out["quality"] = quality(PLANS[:1] if tiny else PLANS, robot)
     return out
+
+
+def campaign_throughput(seeds: int, jobs: int | None = None) -> dict[str, Any]:
+    """Walks per second of ``cp-walking campaign`` (the paper plan, both laws, sensor seeds 1
+    to ``seeds``, ``jobs`` local processes: the machine's cores by default) into a fresh
+    store, its output discarded: the throughput of a success-rate campaign."""
+    import contextlib
+    import io
+
+    from cp_walking.app.campaign.cli import add_parser
+
+    jobs = jobs or os.cpu_count() or 1
+    parser = argparse.ArgumentParser()
+    add_parser(parser.add_subparsers())
+    with tempfile.TemporaryDirectory() as store:
+        argv = ["--plans", str(CONFIG_DIR / "paper_plan.yaml"), "--controller", "both",
+                "--seeds", str(seeds), "--jobs", str(jobs), "--store", store]
+        args = parser.parse_args(["campaign", *argv])
+        args.argv = argv
+        t0 = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            code = int(args.func(args))
+        wall = time.perf_counter() - t0
+    walks = 2 * seeds
+    return {"walks": walks, "jobs": jobs, "wall_s": wall, "exit_code": code,
+            "walks_per_s": walks / wall}
 
 
 def _row(cells: list[str], widths: list[int]) -> str:
@@ -411,7 +459,9 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
         p(_row([str(s["steps"]), str(s["ticks"]), f(s["compute_us_median"]),
                 f(s["compute_us_p99"]), f(s["rtf"], 2)], [6, 6, 8, 8, 6]))
     p()
-    keys = ("core_tick_us_median", "core_tick_us_p99", "inprocess_rtf", "graph_lockstep_rtf",
+    keys = ("core_tick_us_median", "core_tick_us_p99", "inprocess_rtf",
+            "inprocess_tick_us_median", "mj_step_us_median", "tick_over_mj_step",
+            "campaign_walks_per_s", "graph_lockstep_rtf",
             "graph_lockstep_latency_us_median", "graph_lockstep_per_hop_us", "realtime_rate_hz",
             "realtime_jitter_us_p99", "realtime_latency_us_median", "realtime_latency_us_p99",
             "realtime_unanswered_ticks", "realtime_overruns", "record_overhead_fraction",
@@ -421,6 +471,13 @@ def print_report(r: dict[str, Any], file=sys.stdout) -> None:  # noqa: ANN001
     for suffix in ("", "_composed"):
         if r.get(f"record_overhead_reason{suffix}"):
             p(f"{'':34s} ({r[f'record_overhead_reason{suffix}']})")
+    if r.get("graph_waterfall"):
+        from cp_walking.app.waterfall import format_waterfall
+
+        p()
+        p("lockstep waterfall (one process per node; median (p99) us per hop segment):")
+        for line in format_waterfall(r["graph_waterfall"]):
+            p(line)
     if "graph" in r:
         g = r["graph"]
         for key in ("lockstep/none", "realtime/none"):

@@ -102,6 +102,12 @@ class RawTaker:
         return (ctypes.string_at(msg.buffer, msg.buffer_length),
                 self._info_view[_GID_OFFSET:_GID_OFFSET + GID_SIZE].tobytes())
 
+    def stamps(self) -> tuple[int, int]:
+        """(source, received) DDS timestamps [ns, system clock] of the last message taken
+        (:mod:`cp_walking.ros.hop_trace`)."""
+        info = self._info
+        return info.source_timestamp, info.received_timestamp
+
 
 _TAKER: list[RawTaker] = []
 

@@ -48,6 +48,7 @@ from cp_walking.core.params import ParamSpec, check_bounds, check_value
 from cp_walking.core.sensors import NS_PER_S, TICK_NS
 from cp_walking.ros.cdr import LabelledArrayEncoder, decode_f64_array
 from cp_walking.ros.errors import CdrError, LabelError, MessageError
+from cp_walking.ros.hop_trace import trace_for
 from cp_walking.ros.origin import RESOLVE_PERIOD_NS, Origin, OriginGuard, OriginPolicy
 from cp_walking.ros.rcl_take import raw_taker
 
@@ -379,6 +380,9 @@ class LeanLoop:
         self.timeout_ns = int(round(timeout_sec * 1e9))
         self.on_timeout = on_timeout
         self._built = False
+        #: the message timestamps of the waterfall (None: not traced, the default)
+        self._trace = trace_for("+".join(n.get_name() for n in self.nodes), [])
+        self._trace_index: dict[int, int] = {}
         self._qos = [QosWatch(n) for n in self.nodes]
         self._next_qos_check = 0
         self._qos_turn = 0
@@ -404,6 +408,7 @@ class LeanLoop:
         self._guards = [g for *_, g in self._subs if g is not None]
         if self._guards:
             self._take_gid = raw_taker().take
+            self._take_stamps = raw_taker().stamps
         self._srvs = [s for n in self.nodes for s in n.services]
         self._next_service_poll = 0
         self._gcs = [n.stop_guard.handle for n in self.nodes]
@@ -412,6 +417,9 @@ class LeanLoop:
         self._after = [n.after_dispatch for n in self.nodes if hasattr(n, "after_dispatch")]
         self._ws = _rclpy.WaitSet(len(self._subs), len(self._gcs), 0, 0, 0, 0,
                                   self.nodes[0].context.handle)
+        if self._trace is not None:  # one trace per loop, its topics kept across rebuilds
+            self._trace_index = {s[1]: self._trace.topic_index(s[0].get_topic_name())
+                                 for s in self._subs}
         self._built = True
 
     def spin_once(self, timeout_ns: int | None = None) -> int:
@@ -429,6 +437,8 @@ class LeanLoop:
         if waiting:  # messages wait for their publisher's name: look again soon
             timeout = min(timeout, RESOLVE_PERIOD_NS)
         ws.wait(timeout)
+        trace = self._trace
+        wake = time.time_ns() if trace is not None else 0
         ready = ws.get_ready_entities("subscription")
         n = 0
         if waiting:
@@ -436,14 +446,19 @@ class LeanLoop:
         for handle, pointer, msg_type, raw, callback, mode, guard in self._subs:
             if pointer in ready:
                 if guard is not None:
-                    n += self._take_guarded(pointer, callback, mode, guard)
+                    n += self._take_guarded(pointer, callback, mode, guard, wake)
                     continue
                 info = handle.take_message(msg_type, raw)
                 if mode is _NEWEST:
                     while info is not None and (newer := handle.take_message(msg_type, raw)):
                         info = newer
                 while info is not None:
+                    taken = time.time_ns() if trace is not None else 0
                     callback(info[0])
+                    if trace is not None:
+                        meta = info[1]
+                        trace.record(self._trace_index[pointer], meta["source_timestamp"],
+                                     meta["received_timestamp"], wake, taken)
                     n += 1
                     info = handle.take_message(msg_type, raw) if mode is _ALL else None
         for hook in self._after:
@@ -463,15 +478,19 @@ class LeanLoop:
         return n
 
     def _take_guarded(self, pointer: int, callback: Callable[[bytes, Origin], None],
-                      mode: str, guard: OriginGuard) -> int:
+                      mode: str, guard: OriginGuard, wake: int) -> int:
         """Take a guarded subscription's messages with their publisher GID; dispatch those
         of allowed publishers (``mode`` as for the others, conflating among the allowed
-        ones only); count and drop the others unparsed; keep those of unknown publishers."""
-        take, verdicts = self._take_gid, guard.verdicts
+        ones only); count and drop the others unparsed; keep those of unknown publishers.
+        ``wake``: the wake-up's time for the trace (:mod:`~cp_walking.ros.hop_trace`)."""
+        take, verdicts, trace = self._take_gid, guard.verdicts, self._trace
         newest: tuple[bytes, Origin] | None = None
+        stamps = (0, 0, 0)  # the trace's (source, received, taken) of the message dispatched
         n = 0
         while (got := take(pointer)) is not None:
             data, gid = got
+            if trace is not None:
+                stamps = (*self._take_stamps(), time.time_ns())
             # (while messages wait, judge: a publisher's newer message must not pass them)
             origin = guard.judge(gid) if guard.pending else verdicts.get(gid) or guard.judge(gid)
             if origin is None:
@@ -480,13 +499,19 @@ class LeanLoop:
                 guard.refuse(origin)
             elif mode is _NEWEST:
                 newest = (data, origin)
+                newest_stamps = stamps
             else:
                 callback(data, origin)
+                if trace is not None:
+                    trace.record(self._trace_index[pointer], *stamps[:2], wake, stamps[2])
                 n += 1
                 if mode is _ONE:
                     break
         if newest is not None:
             callback(*newest)
+            if trace is not None:
+                trace.record(self._trace_index[pointer], *newest_stamps[:2], wake,
+                             newest_stamps[2])
             n += 1
         return n
 
@@ -519,10 +544,14 @@ class LeanLoop:
     def run(self) -> None:
         """Loop until a stop is requested on a node or the context shuts down."""
         ctx = self.nodes[0].context
-        while not self.stop_requested and ctx.ok():
-            if self.spin_once() == 0 and self.on_timeout is not None \
-                    and not self.stop_requested:
-                self.on_timeout()
+        try:
+            while not self.stop_requested and ctx.ok():
+                if self.spin_once() == 0 and self.on_timeout is not None \
+                        and not self.stop_requested:
+                    self.on_timeout()
+        finally:
+            if self._trace is not None:
+                self._trace.dump()
 
 
 def flush_publishers(node: Node, budget_s: float = 0.5) -> bool:
