@@ -173,7 +173,7 @@ class BipedSim:
         """Set the 12 position targets (rad, clipped to ctrlrange) and advance one time step
         (:meth:`command`, then :meth:`advance`)."""
         self.command(q_command)
-        mujoco.mj_step(self.model, self.data)
+        self.advance()
 
     def command(self, q_command: NDArray[np.float64]) -> None:
         """Set the 12 position targets (rad, clipped to ctrlrange); InputError if one is not

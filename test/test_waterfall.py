@@ -15,7 +15,8 @@ from cp_walking.ros.names import CP_COMMAND, JOINT_COMMANDS, STATE
 
 def _trace(directory: Path, label: str, topics: list[str],
            rows: list[tuple[int, ...]]) -> None:
-    t = HopTrace(directory, label, list(topics))
+    t = HopTrace(directory, label)
+    assert [t.topic_index(topic) for topic in topics] == list(range(len(topics)))
     t._rows[: len(rows)] = rows  # noqa: SLF001 - the clock column "done" set by hand
     t._n = len(rows)  # noqa: SLF001
     t.dump()

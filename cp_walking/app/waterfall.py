@@ -53,24 +53,32 @@ def _stats(us: np.ndarray) -> dict[str, float | None]:
     return {"median": float(np.median(us)), "p99": float(np.percentile(us, 99))}
 
 
-def _find(traces: Mapping[str, Mapping[str, np.ndarray]], node: str,
-          topic: str) -> np.ndarray | None:
-    """The events of ``topic`` taken by the loop that serves ``node`` (a trace's label holds
-    its nodes' names joined by '+'; topics match by their unresolved name's end)."""
+def _loop_of(traces: Mapping[str, Mapping[str, np.ndarray]],
+             node: str) -> Mapping[str, np.ndarray]:
+    """The events by topic of the loop that serves ``node`` (a trace's label holds its nodes'
+    names joined by '+', then '-' and the pid); empty if no trace has it."""
     for label, topics in traces.items():
         if node in label.rsplit("-", 1)[0].split("+"):
-            for name, events in topics.items():
-                if name.endswith("/" + topic.lstrip("/")) or name == topic:
-                    return events
+            return topics
+    return {}
+
+
+def _find(traces: Mapping[str, Mapping[str, np.ndarray]], node: str,
+          topic: str) -> np.ndarray | None:
+    """The events of ``topic`` taken by the loop that serves ``node`` (topics match by their
+    unresolved name's end)."""
+    for name, events in _loop_of(traces, node).items():
+        if name.endswith("/" + topic.lstrip("/")) or name == topic:
+            return events
     return None
 
 
 def _takes_of(traces: Mapping[str, Mapping[str, np.ndarray]], node: str) -> np.ndarray:
     """The take times [ns] of every message the loop serving ``node`` took, sorted."""
-    for label, topics in traces.items():
-        if node in label.rsplit("-", 1)[0].split("+"):
-            return np.sort(np.concatenate([e[:, _I["taken"]] for e in topics.values()]))
-    return np.zeros(0, dtype=np.int64)
+    topics = _loop_of(traces, node)
+    if not topics:
+        return np.zeros(0, dtype=np.int64)
+    return np.sort(np.concatenate([e[:, _I["taken"]] for e in topics.values()]))
 
 
 def waterfall(traces: Mapping[str, Mapping[str, np.ndarray]],

@@ -36,9 +36,10 @@ CAPACITY = 150_000
 class HopTrace:
     """The events of one loop; :meth:`record` per dispatched message, :meth:`dump` once."""
 
-    def __init__(self, directory: str | Path, label: str, topics: list[str]) -> None:
+    def __init__(self, directory: str | Path, label: str) -> None:
         self.path = Path(directory) / f"{label}-{os.getpid()}.npz"
-        self.topics = topics
+        #: the topics of the loop's subscriptions, in the order of their indices
+        self.topics: list[str] = []
         self._rows = np.zeros((CAPACITY, len(COLUMNS)), dtype=np.int64)
         self._n = 0
         self._dumped = False
@@ -68,10 +69,10 @@ class HopTrace:
                  columns=np.array(COLUMNS))
 
 
-def trace_for(label: str, topics: list[str]) -> HopTrace | None:
+def trace_for(label: str) -> HopTrace | None:
     """A :class:`HopTrace` when :data:`TRACE_ENV` is set, else None."""
     directory = os.environ.get(TRACE_ENV)
-    return HopTrace(directory, label, topics) if directory else None
+    return HopTrace(directory, label) if directory else None
 
 
 def load_traces(directory: str | Path) -> dict[str, dict[str, np.ndarray]]:

@@ -381,7 +381,7 @@ class LeanLoop:
         self.on_timeout = on_timeout
         self._built = False
         #: the message timestamps of the waterfall (None: not traced, the default)
-        self._trace = trace_for("+".join(n.get_name() for n in self.nodes), [])
+        self._trace = trace_for("+".join(n.get_name() for n in self.nodes))
         self._trace_index: dict[int, int] = {}
         self._qos = [QosWatch(n) for n in self.nodes]
         self._next_qos_check = 0
@@ -484,8 +484,9 @@ class LeanLoop:
         ones only); count and drop the others unparsed; keep those of unknown publishers.
         ``wake``: the wake-up's time for the trace (:mod:`~cp_walking.ros.hop_trace`)."""
         take, verdicts, trace = self._take_gid, guard.verdicts, self._trace
-        newest: tuple[bytes, Origin] | None = None
-        stamps = (0, 0, 0)  # the trace's (source, received, taken) of the message dispatched
+        # the newest allowed message with the trace's (source, received, taken) stamps
+        newest: tuple[bytes, Origin, tuple[int, int, int]] | None = None
+        stamps = (0, 0, 0)
         n = 0
         while (got := take(pointer)) is not None:
             data, gid = got
@@ -498,8 +499,7 @@ class LeanLoop:
             elif not origin.allowed:
                 guard.refuse(origin)
             elif mode is _NEWEST:
-                newest = (data, origin)
-                newest_stamps = stamps
+                newest = (data, origin, stamps)
             else:
                 callback(data, origin)
                 if trace is not None:
@@ -508,10 +508,10 @@ class LeanLoop:
                 if mode is _ONE:
                     break
         if newest is not None:
-            callback(*newest)
+            data, origin, (source, received, taken) = newest
+            callback(data, origin)
             if trace is not None:
-                trace.record(self._trace_index[pointer], *newest_stamps[:2], wake,
-                             newest_stamps[2])
+                trace.record(self._trace_index[pointer], source, received, wake, taken)
             n += 1
         return n
 

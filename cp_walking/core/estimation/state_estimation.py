@@ -135,7 +135,6 @@ class StateEstimator:
             z, self._anchor_normal = self._ground_at("left", x, y)
             self.anchor_pose = (x, y, z, yaw)
         self._q = pin.neutral(robot.model)
-        self._imu_quat = [1.0, 0.0, 0.0, 0.0]  # this tick's IMU quaternion (w, x, y, z)
         self._com_prev: list[float] | None = None
         self._t_prev = -math.inf  # time of the previous frame [s]
         self._vel = [0.0, 0.0, 0.0]
@@ -155,12 +154,14 @@ class StateEstimator:
         self.tilt = TiltCorrection(config.tilt_correction_time, config.dt)
         self.ft_offsets = {s: FtRezero(config.dt) for s in _SIDES} if config.ft_rezero else None
 
-    def _kinematics(self, frame: SensorFrame) -> tuple[list[float], dict, dict, list[float]]:
-        """Forward kinematics with the base at the origin B, oriented by the IMU; the world
+    def _kinematics(self, frame: SensorFrame,
+                    imu_quat: list[float]) -> tuple[list[float], dict, dict, list[float]]:
+        """Forward kinematics with the base at the origin B, oriented by the IMU's ``imu_quat``
+        (w, x, y, z, the frame's); the world
         position of B (``offset``) puts the anchor sole at its known ground pose. Returns the
         CoM about B, the sole and sensor placements (about B) and ``offset``."""
         # q_base = normalized(q_imu) * q_imu_in_base^-1 (Hamilton product, plain floats)
-        aw, ax, ay, az = self._imu_quat
+        aw, ax, ay, az = imu_quat
         n = math.sqrt(aw * aw + ax * ax + ay * ay + az * az)
         aw, ax, ay, az = self.tilt.apply(aw / n, ax / n, ay / n, az / n)
         bw, bx, by, bz = self._q_base_in_imu
@@ -216,8 +217,8 @@ class StateEstimator:
         if n < 1:
             raise EstimationError(f"sensor frame at t = {t} s is not after the previous one "
                                   f"(t = {self._t_prev} s): repeated or out of order")
-        self._imu_quat = np.asarray(frame.imu_quat, dtype=float).tolist()
-        com0, soles, sensors, offset = self._kinematics(frame)
+        imu_quat = np.asarray(frame.imu_quat, dtype=float).tolist()  # (w, x, y, z), read once
+        com0, soles, sensors, offset = self._kinematics(frame, imu_quat)
         ox, oy, oz = offset
         com = [com0[0] + ox, com0[1] + oy, com0[2] + oz]
         feet = {}
@@ -283,14 +284,15 @@ class StateEstimator:
             t=frame.t, com=v[0:3], com_vel=v[3:6], cp=v[6:8],
             omega=omega_t, zmp=zmp.zmp, zmp_valid=zmp.valid, force=force, z_ddot=z_ddot,
             moment_terms=v[8:10], contact=contact, left_foot=v[10:14], right_foot=v[14:18],
-            anchor_left=self.anchor == "left", tilt=self._tilt())
+            anchor_left=self.anchor == "left", tilt=self._tilt(imu_quat))
         self._maybe_switch_anchor(contact, feet)
         return state
 
-    def _tilt(self) -> float:
-        """Pelvis tilt [rad] of this tick's IMU attitude, without the stance-foot correction
-        (which assumes that foot flat: it would hide a robot tipping over a sole edge)."""
-        w, x, y, z = self._imu_quat
+    def _tilt(self, imu_quat: list[float]) -> float:
+        """Pelvis tilt [rad] of the IMU attitude ``imu_quat`` (w, x, y, z), without the
+        stance-foot correction (which assumes that foot flat: it would hide a robot tipping
+        over a sole edge)."""
+        w, x, y, z = imu_quat
         n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
         return base_tilt((w * n, x * n, y * n, z * n), self._q_base_in_imu)
 
