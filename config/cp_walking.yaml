@@ -34,12 +34,12 @@
     support_margin: 0.015         # [m] projection polygon = soles shrunk by this margin
     preview_steps: 3
     step_adjustment: true         # move the next footstep when the ZMP cannot capture the CP (no
-                                  # undisturbed walk of the suite changes: README "Pushes")
+                                  # undisturbed walk of the suite changes: resource/docs/pushes.md)
     step_adjustment_threshold: 0.01  # [m] smallest footprint move made (bounds the revisions)
     step_adjustment_window: 0.85  # latest swing phase s at which the footprint may move
     step_adjustment_com_drop: 0.05  # [m] a recovery step this long lowers the CoM this much, once
-    step_adjustment_lower_reach: 0.40  # [m] (|dx| from the stance foot): README "Step adjustment"
-    # Fall detection from the sensors (README "Falls"): the first that holds puts the gait in FALLEN
+    step_adjustment_lower_reach: 0.40  # [m] (|dx| from the stance foot): resource/docs/pushes.md
+    # Fall detection from the sensors (resource/docs/design.md, "Falls"): the first that holds puts the gait in FALLEN
     fall_cp_distance: 0.3         # [m] CP this far outside the hull of both soles
     fall_tilt: 0.52               # [rad] pelvis tilt by the IMU (30 deg)
     fall_com_drop: 0.1            # [m] estimated CoM this far below the planned height
@@ -61,7 +61,7 @@
     ik_solver: closed_form        # closed_form | dls
     ik_max_iterations: 4
     ik_tolerance: 0.000001        # [m, rad]
-    # After a detected fall (gait FALLEN): move to a crouch in joint space (README "Falls")
+    # After a detected fall (gait FALLEN): move to a crouch in joint space (resource/docs/design.md, "Falls")
     fall_crouch_dz: -0.2          # [m] CoM height of the crouch below the nominal 0.85 m
     fall_joint_speed: 2.0         # [rad/s] peak joint speed of the move into the crouch
 
@@ -85,7 +85,7 @@
     ft_torque_noise: 0.015        # [N m] per sample (ATI Mini85 resolution about 1/80 N m)
     ft_force_offset: 2.0          # [N] zero drift left after taring (0.1 % of a 1900 N range)
     ft_torque_offset: 0.1         # [N m] zero drift left after taring (0.1 % of an 80 N m range)
-    # Compliant plant (sim_bridge/plant.py, README "Compliant plant"), built into the simulated
+    # Compliant plant (sim_bridge/plant.py, resource/docs/results.md, "Compliant plant"), built into the simulated
     # model only; 0 = rigid, as the controller's model. `cp-walking simulate --plant compliant`:
     # ankle_stiffness 352.1, ankle_damping 8.8 (HRP-2's ankle flexibility scaled to 50 kg)
     ankle_stiffness: 0.0          # [N m/rad] series spring ankle -> sole, pitch and roll

@@ -1,6 +1,6 @@
 # Paper's straight walk (Fig. 7): 4 steps of 20 cm, t_step = 0.8 s, then rest.
 # double_support: a 0.1 s ZMP transfer centred on each step switch (the paper: 0, an
-# instantaneous jump, which a stiff position-controlled robot cannot realise; see README).
+# instantaneous jump, which a stiff position-controlled robot cannot realise; see resource/docs/design.md).
 # Format: cp_walking/core/plan/footsteps.py module docstring. Units: m, rad, s.
 plan:
   initial: {left: {x: 0.0, y: 0.1, yaw: 0.0}, right: {x: 0.0, y: -0.1, yaw: 0.0}}

@@ -47,7 +47,7 @@ SIM_BRIDGE_PARAMS = (
     ParamSpec("max_ticks", "int", "stop stepping after this many ticks and idle until shut "
               "down (0 = run until shut down)", default=0, minimum=0, maximum=2**31 - 1),
     ParamSpec("world", "str", "world file with the terrain built into the model (stairs, "
-              "slopes, blocks, boxes: README [Terrain](#terrain)); empty = the flat floor",
+              "slopes, blocks, boxes: resource/docs/terrain.md); empty = the flat floor",
               default=""),
     ParamSpec("stats_file", "str", "write run statistics (rate, timeouts, latency) as JSON "
               "here at exit; empty = none", default=""),

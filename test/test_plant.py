@@ -232,7 +232,7 @@ def test_damping_without_stiffness_is_refused() -> None:
 
 #: [N m/rad], [N m s/rad]: a bush 8.5x stiffer than the preset's, with its damping ratio c / k; the
 #: extended law walks the paper plan from about 2000 N m/rad on, the LIP law from about 10000
-#: (README "Compliant plant")
+#: (resource/docs/results.md, "Compliant plant")
 STIFF_BUSH = {"ankle_stiffness": 3000.0, "ankle_damping": 75.0, "servo_bandwidth": 0.0}
 
 
@@ -247,7 +247,7 @@ def test_the_paper_plan_walks_in_process_on_a_compliant_plant() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known limitation (README 'Compliant plant'): with "
+@pytest.mark.xfail(strict=True, reason="known limitation (resource/docs/results.md, 'Compliant plant'): with "
                    "HRP-2's ankle flexibility the controller, which models a rigid robot, "
                    "falls on the paper plan with either law")
 @pytest.mark.parametrize("law", ["lip", "extended"])

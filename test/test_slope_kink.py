@@ -3,7 +3,7 @@ commands a foot that landed off its foothold's plane where it touched down and k
 latched feet in the estimator's frame when that frame moves at an anchor switch; on the flat
 floor both are the former code.
 
-The measurement behind it (``test/perf/slope_trace.py``, README Known limitations): the leg
+The measurement behind it (``test/perf/slope_trace.py``, resource/docs/limitations.md): the leg
 odometry drifts 1.1 cm along x down the ramp, so the estimator's frame is 1.9 mm high at the
 kink; the foot landing on the plateau touched 1.9 mm above its foothold, was commanded down to
 the foothold (3.6 kN, both feet off the ground), and the anchor switch then moved the frame

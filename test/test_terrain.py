@@ -168,7 +168,7 @@ def test_slope_footholds_are_pitched_and_stairs_durations():
 def test_slope_footholds_keep_clear_of_the_kinks(length: float, down: bool):
     """Every sole keeps SLOPE_CLEARANCE from both kinks (the ramp's ends at start_x and
     start_x + length): a sole whose toe or heel was planned on a kink landed across it after
-    the leg odometry's drift down the ramp (README Known limitations)."""
+    the leg odometry's drift down the ramp (resource/docs/limitations.md)."""
     world, plan = generate.slope(math.radians(10), length, down)
     (feature,) = world.terrain
     half = 0.5 * 0.2 + generate.SLOPE_CLEARANCE  # half the biped's sole + the clearance

@@ -4,7 +4,7 @@ stairs up and down, 10 and 15 cm stairs up (the swing sole's free pitch, the CoM
 the single support), the 3 and 10 deg slopes up and down (the soles at the footholds' pitch;
 across the kinks of the 10 deg one, test_slope_kink.py) and +-2 cm random blocks with both
 laws, and TALOS walks 10 cm stairs down with the extended law; the biped's 10-15 cm stairs
-down are not walked yet (README "Terrain")."""
+down are not walked yet (resource/docs/terrain.md)."""
 
 from __future__ import annotations
 

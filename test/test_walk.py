@@ -4,7 +4,7 @@ controller (pure (22)) and realistic sensors, and the comparison changes only th
 Error bounds: the paper reports 7.3 mm (LIP law) and 3.2 mm (extended law) mean absolute x CP
 error on this walk. Both laws must stay below 7.3 mm (a fall gives > 50 mm), and the extended
 law must meet the project's targets: <= 2.0 mm and LIP / extended >= 2.3 (measured 1.46 mm and
-2.68, README).
+2.68, resource/docs/results.md).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ rcl handle (``Subscription.handle.pointer``) themselves: the CDR bytes and the
 :func:`check_layout` compares them with the installed headers when they are there.
 
 Cost (``python test/perf/bench_origin.py``): about the same as rclpy's raw take; see the
-README's Topics section.
+resource/docs/ros_interface.md, Topics.
 """
 
 from __future__ import annotations

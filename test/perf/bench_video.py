@@ -6,7 +6,7 @@ Usage: .venv/bin/python test/perf/bench_video.py [--fps 30] [--size 640x480] [--
 Prints the frames, the seconds of the walk, of rendering (scene, GL, read-back), of
 encoding (feeding ffmpeg and waiting for it) and the total of the video; the target is a
 video total under 60 s on the 2-core development machine. ``--still`` also writes the frame
-at t = 2.5 s as a PNG (the README's image). Not collected by pytest.
+at t = 2.5 s as a PNG (the image of resource/docs/video.md). Not collected by pytest.
 """
 
 from __future__ import annotations

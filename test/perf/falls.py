@@ -1,4 +1,4 @@
-"""Fall detection and the safe posture, measured (the figures of the README's "Falls").
+"""Fall detection and the safe posture, measured (the figures of resource/docs/design.md, "Falls").
 
 Usage: .venv/bin/python test/perf/falls.py [detection] [posture] [--jobs 2]
 

@@ -1,4 +1,4 @@
-"""The README's sensitivity and model-error tables: the paper plan with one change at a time,
+"""The sensitivity and model-error tables of resource/docs/results.md: the paper plan with one change at a time,
 each change a campaign over sensor seeds.
 
 Each row is the default ``config/cp_walking.yaml`` with the listed parameter changes, walked

@@ -1,4 +1,4 @@
-"""Walk rates on generated terrain over sensor seeds (the figures of the README's "Terrain").
+"""Walk rates on generated terrain over sensor seeds (the figures of resource/docs/terrain.md).
 
 Usage: python test/perf/terrain_rates.py CASE [CASE ...] [--laws lip extended] [--seeds 1 2 3]
        [--robot NAME]

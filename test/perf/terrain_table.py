@@ -1,4 +1,4 @@
-"""The README's terrain table: the terrain suite (config/terrain) as one campaign over sensor
+"""The terrain table (resource/docs/terrain.md): the terrain suite (config/terrain) as one campaign over sensor
 seeds, both laws, each plant preset given; printed as terrain | law | plant | walked | rate
 [95 % CI] | median (p95) stepping-phase mean abs e_x [mm] | falls by cause.
 

@@ -23,7 +23,7 @@ and reports the first tick at which one of four criteria holds:
 
 The defaults, measured with ``python test/perf/falls.py detection`` over 178 walks (the plan
 suite with both laws, the paper plan pushed 0.1 s with 40-200 N in four directions in steps 1
-and 2; README, "Falls"), and why:
+and 2; resource/docs/design.md, "Falls"), and why:
 
 * ``fall_cp_distance`` 0.3 m: the largest on a walk that did not fall was 0.239 m (the suite's
   30 cm stride, extended law, itself falling when its window ends), 0.213 m on a survived push;

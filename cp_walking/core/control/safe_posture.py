@@ -8,7 +8,7 @@ timed by the minimum-jerk blend b(u) = 10 u^3 - 15 u^4 + 6 u^5 of the swing foot
 (1.875 = max b'(u)), then holds the crouch.
 
 Why this posture, for a position-controlled biped whose controller says it is falling
-(measured with ``python test/perf/falls.py posture``; README, "Falls"):
+(measured with ``python test/perf/falls.py posture``; resource/docs/design.md, "Falls"):
 
 * **open loop in joint space**: after a fall the estimate is no longer trustworthy (leg
   odometry assumes the stance foot flat on the ground; a tipping foot is not), so nothing of it

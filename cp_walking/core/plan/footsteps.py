@@ -252,7 +252,7 @@ class ReachLimits:
     extended law (13) within -17 % / +14 % of its static value.
 
     max_step_height [m]: largest |z| of a foothold relative to the stance foothold. Measured
-    with :class:`leg_ik.ClosedFormIK` on the biped (README "Terrain"): in double support at
+    with :class:`leg_ik.ClosedFormIK` on the biped (resource/docs/terrain.md): in double support at
     touch-down of a 0.30 m step, CoM 5 cm below nominal above the mean support height, the
     landing foot is reachable up to +0.21 / -0.18 m with the CoM halfway between the feet and
     up to +0.19 / -0.14 m with it anywhere from 0.3 to 0.7 of the way (beyond, a knee is

@@ -28,7 +28,7 @@
   load then leapt between the corners: on the CoM-bobbing plan the measured CoP jumped by more
   than 3 cm within one tick 48 to 81 times per second of single support (19 to 28 with 0.9) and
   a loaded sole was on an edge in 23 to 60 % of the ticks (8 to 9 %), and the extended and LIP
-  laws fell on 7 and 9 of 10 sensor seeds (test/perf/fall_trace.py; README "Sole contact").
+  laws fell on 7 and 9 of 10 sensor seeds (test/perf/fall_trace.py; resource/docs/results.md, "the sole contact").
   The sole stays stiff, about half as stiff as before (sim_bridge/sole_contact.py: 4.7 um of
   penetration under the robot's weight and 2.6e5 N m/rad in roll, against 2.1 um and 5.8e5).
   Collision: floor contype=1 conaffinity=1; robot geoms contype=0 conaffinity=1, so every robot
