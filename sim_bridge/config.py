@@ -54,7 +54,7 @@ SIM_BRIDGE_PARAMS = (
     ParamSpec("pushes", "str_list", "pushes from tick 0 on, each FX,FY,FZ@T:DURATION[:BODY] "
               "(force [N, world] on BODY, default pelvis, from sim time T [s] for DURATION [s]; "
               "cp-walking launch --push / --push-file set it, gait phases resolved to times); "
-              "[''] = none ([Pushes](#pushes))", default=[""]),
+              "[''] = none (resource/docs/pushes.md)", default=[""]),
     ParamSpec("push_duration", "float", "duration of a push from the sim/push topic whose "
               "frame_id gives none [s]", default=0.1, minimum=1e-3, maximum=60.0),
     ParamSpec("max_push_force", "float", "a push (sim/push, or the pushes parameter) whose "

@@ -121,3 +121,30 @@ def test_no_file_holds_a_merge_conflict_marker() -> None:
         bad += [f"{name}:{i + 1}" for i, line in enumerate(lines)
                 if line.startswith(("<<<<<<< ", ">>>>>>> "))]
     assert not bad, bad
+
+
+def test_the_parameter_tables_are_generated_from_the_code() -> None:
+    """The pages' parameter tables equal what ``python -m cp_walking.app.param_docs --write``
+    writes from the ParamSpecs and config/cp_walking.yaml."""
+    from cp_walking.app import param_docs
+
+    assert param_docs.stale_pages() == [], "run python -m cp_walking.app.param_docs --write"
+
+
+def test_a_changed_parameter_makes_its_table_stale(tmp_path: Path, monkeypatch) -> None:
+    import dataclasses
+    import shutil
+
+    from cp_walking.app import param_docs
+
+    for page in ("ros_interface.md", "live_view.md"):
+        shutil.copy(DOCS / page, tmp_path / page)
+    tables = param_docs.node_params()
+    first = tables["cp_controller"][0]
+    tables["cp_controller"] = (dataclasses.replace(first, description="changed"),
+                               *tables["cp_controller"][1:])
+    monkeypatch.setattr(param_docs, "node_params", lambda: tables)
+    stale = param_docs.stale_pages(tmp_path)
+    assert len(stale) == 1 and stale[0].startswith("ros_interface.md:")
+    assert param_docs.write_pages(tmp_path) == ["ros_interface.md"]
+    assert param_docs.stale_pages(tmp_path) == []
