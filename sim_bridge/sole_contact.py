@@ -8,7 +8,8 @@ the vertical stiffness, and the roll angle under a torque about the sole's long 
 stiffness. Compare a rubber sole pad: E A / t vertically and E I / t in roll
 (:func:`rubber_pad_stiffness`).
 
-Why it matters (resource/docs/results.md, "the sole contact"): with a roll stiffness far above the ankle servo's
+Why it matters (resource/docs/results.md, "the sole contact"): with a roll stiffness far
+above the ankle servo's
 (kp = 1e5 N m/rad), the servo's own deflection under the ankle torque tips the sole onto one
 edge, and the measured centre of pressure rattles from edge to edge.
 """

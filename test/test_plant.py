@@ -247,7 +247,8 @@ def test_the_paper_plan_walks_in_process_on_a_compliant_plant() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known limitation (resource/docs/results.md, 'Compliant plant'): with "
+@pytest.mark.xfail(strict=True, reason="known limitation (resource/docs/results.md, "
+                   "'Compliant plant'): with "
                    "HRP-2's ankle flexibility the controller, which models a rigid robot, "
                    "falls on the paper plan with either law")
 @pytest.mark.parametrize("law", ["lip", "extended"])

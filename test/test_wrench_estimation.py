@@ -110,7 +110,8 @@ def test_double_support_combined_cop():
 
 
 def test_zmp_of_an_inclined_and_a_level_sole_on_the_horizontal_plane():
-    """The kink of a 10 deg ramp (resource/docs/terrain.md): the rear sole pitched -10 deg on the ramp
+    """The kink of a 10 deg ramp (resource/docs/terrain.md): the rear sole pitched -10 deg
+    on the ramp
     with its pressure at the heel, the front one level 1.8 cm higher. The ZMP is on the
     horizontal plane z0 of the estimator's ground (the rear foothold's height), where the
     total moment's horizontal part vanishes: with point forces f_i at c_i,

@@ -5,9 +5,9 @@ Usage: .venv/bin/python test/perf/fall_trace.py PLAN LAW SEED [--from T] [--to T
 
 PLAN is a suite plan name (``15_com_bobbing_4cm``) or a plan file, LAW lip or extended, SEED
 the sensor seed. ``--solimp`` walks the biped with another contact impedance (e.g.
-``"0.95 0.99 0.001"``, the contact before 2026-12-18; resource/docs/results.md, "the sole contact") by editing the
-MJCF text in memory. ``--world`` walks on terrain (``cp-walking terrain ... --out DIR``:
-DIR/plan.yaml and DIR/world.yaml).
+``"0.95 0.99 0.001"``, the contact before 2026-12-18; resource/docs/results.md, "the sole
+contact") by editing the MJCF text in memory. ``--world`` walks on terrain
+(``cp-walking terrain ... --out DIR``: DIR/plan.yaml and DIR/world.yaml).
 
 Prints one line every ``--every`` ms between ``--from`` and ``--to`` [s of sim time]: the
 gait state, the estimator's contact, the CP error (estimated and true) [mm], the desired,

@@ -1,5 +1,5 @@
-"""The sensitivity and model-error tables of resource/docs/results.md: the paper plan with one change at a time,
-each change a campaign over sensor seeds.
+"""The sensitivity and model-error tables of resource/docs/results.md: the paper plan with one
+change at a time, each change a campaign over sensor seeds.
 
 Each row is the default ``config/cp_walking.yaml`` with the listed parameter changes, walked
 with both CP laws at sensor seeds 1..N by ``cp-walking campaign`` (its store under ``--store``

@@ -1,6 +1,6 @@
-"""The terrain table (resource/docs/terrain.md): the terrain suite (config/terrain) as one campaign over sensor
-seeds, both laws, each plant preset given; printed as terrain | law | plant | walked | rate
-[95 % CI] | median (p95) stepping-phase mean abs e_x [mm] | falls by cause.
+"""The terrain table (resource/docs/terrain.md): the terrain suite (config/terrain) as one
+campaign over sensor seeds, both laws, each plant preset given; printed as terrain | law |
+plant | walked | rate [95 % CI] | median (p95) stepping-phase mean abs e_x [mm] | falls by cause.
 
     python test/perf/terrain_table.py [--seeds 20] [--plant rigid compliant] [--jobs 2]
                                       [--store DIR] [--json OUT.json] [--cases NAME ...]

@@ -12,8 +12,9 @@ as the paper). ``M`` (2,) Nm is the multibody moment term, already sign-mapped p
 caller (x axis: paper's ``L̇_y``; y axis: its lateral counterpart).
 
 On the simulated robot (``config/cp_walking.yaml``) the pure (22), ``ff = 0``, is the default
-and walks with k_f = 0.2-1.0 1/kg (k_f m = 10-50; ``cp-walking suite``, resource/docs/results.md): the
-realised ZMP then follows p_d within a few mm, since its steady error (below) is 1/(1 + k_f m).
+and walks with k_f = 0.2-1.0 1/kg (k_f m = 10-50; ``cp-walking suite``,
+resource/docs/results.md): the realised ZMP then follows p_d within a few mm, since its steady
+error (below) is 1/(1 + k_f m).
 
 An idealised model explains the steady error and why a *pure tick delay* would bound the gain
 (stiff robot ``x = x_d``, LIP ZMP ``p = x - z/g ẍ``, ``F_z = m g``, ZMP measured one tick late
