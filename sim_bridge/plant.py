@@ -41,12 +41,10 @@ bandwidth of a position-controlled humanoid was found to cite, so the lag is a p
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 from cp_walking.core.errors import ParameterError
-from cp_walking.core.params import ParamSpec
+from cp_walking.core.params import ParamsConfig, param, param_specs
 
 #: suffixes of the two spring joints added to each sole body (``left_sole_compliance_pitch``)
 PITCH_SUFFIX = "_compliance_pitch"
@@ -81,27 +79,23 @@ def mass_scaled(value: float, mass: float, reference_mass: float = HRP2_MASS) ->
     return value * mass / reference_mass
 
 
-PLANT_PARAMS = (
-    ParamSpec("ankle_stiffness", "float", "compliant plant: rotational stiffness of a passive "
-              "spring in series between each ankle roll joint and its sole, in pitch and roll, "
-              "unmeasured by the encoders (sim_bridge/plant.py; 0 = rigid, no spring) [N m/rad]",
-              default=0.0, minimum=0.0, maximum=1.0e5),
-    ParamSpec("ankle_damping", "float", "compliant plant: damping of that ankle spring "
-              "[N m s/rad] (needs ankle_stiffness > 0)", default=0.0, minimum=0.0,
-              maximum=1.0e5),
-    ParamSpec("servo_bandwidth", "float", "compliant plant: bandwidth of a first-order lag on "
-              "every joint servo's position reference, time constant 1 / (2 pi f) (0 = none: the "
-              "reference acts at once) [Hz]", default=0.0, minimum=0.0, maximum=1000.0),
-)
-
-
 @dataclass(frozen=True)
-class Plant:
-    """How compliant the simulated robot is (see the module); all zero = rigid."""
+class Plant(ParamsConfig):
+    """How compliant the simulated robot is (see the module); all zero (the parameters'
+    defaults) = rigid. :meth:`from_params`: from the validated ``sim_bridge`` parameters."""
 
-    ankle_stiffness: float = 0.0
-    ankle_damping: float = 0.0
-    servo_bandwidth: float = 0.0
+    ankle_stiffness: float = param(
+        "compliant plant: rotational stiffness of a passive spring in series between each "
+        "ankle roll joint and its sole, in pitch and roll, unmeasured by the encoders "
+        "(sim_bridge/plant.py; 0 = rigid, no spring) [N m/rad]", default=0.0, minimum=0.0,
+        maximum=1.0e5)
+    ankle_damping: float = param("compliant plant: damping of that ankle spring [N m s/rad] "
+                                 "(needs ankle_stiffness > 0)", default=0.0, minimum=0.0,
+                                 maximum=1.0e5)
+    servo_bandwidth: float = param(
+        "compliant plant: bandwidth of a first-order lag on every joint servo's position "
+        "reference, time constant 1 / (2 pi f) (0 = none: the reference acts at once) [Hz]",
+        default=0.0, minimum=0.0, maximum=1000.0)
 
     def __post_init__(self) -> None:
         for name in ("ankle_stiffness", "ankle_damping", "servo_bandwidth"):
@@ -114,11 +108,6 @@ class Plant:
                                  f"{self.ankle_damping} needs 'ankle_stiffness' > 0 (a damper "
                                  "alone in series would let the foot fold freely)")
 
-    @staticmethod
-    def from_params(p: Mapping[str, Any]) -> Plant:
-        """From the validated ``sim_bridge`` parameters (:data:`PLANT_PARAMS`)."""
-        return Plant(p["ankle_stiffness"], p["ankle_damping"], p["servo_bandwidth"])
-
     @property
     def is_rigid(self) -> bool:
         """No spring and no servo lag: the simulator loads the MJCF itself."""
@@ -129,6 +118,10 @@ class Plant:
         """Time constant 1 / (2 pi f) of the servo lag [s] (0 without one)."""
         f = self.servo_bandwidth
         return 0.0 if f == 0.0 else 1.0 / (2.0 * math.pi * f)
+
+
+#: the sim bridge's parameters of the plant (:class:`Plant`'s fields)
+PLANT_PARAMS = param_specs(Plant)
 
 
 #: the plants a campaign or ``cp-walking simulate --plant`` selects by name: each a dict of

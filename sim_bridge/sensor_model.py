@@ -37,52 +37,42 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cp_walking.core.params import ParamsConfig, ParamSpec
+from cp_walking.core.params import ParamsConfig, param, param_specs
 from cp_walking.core.sensors import SensorFrame
-
-SENSOR_PARAMS = (
-    ParamSpec("ideal_sensors", "bool", "true: publish the simulator's exact readings (no "
-              "quantisation, noise, offsets or drift)", default=False),
-    ParamSpec("sensor_seed", "int", "seed of the sensor noise and offsets (the same seed gives "
-              "the same readings)", default=1, minimum=0, maximum=2**31 - 1),
-    ParamSpec("encoder_bits", "int", "joint encoder resolution: 2 pi / 2^bits rad per count",
-              default=19, minimum=8, maximum=32),
-    ParamSpec("imu_tilt_accuracy", "float", "standard deviation of the IMU's constant roll and "
-              "pitch error [rad]", default=0.0035, minimum=0.0, maximum=0.1),
-    ParamSpec("imu_noise_density", "float", "gyro white noise density [rad/s/sqrt(Hz)], "
-              "integrated into the orientation (angle random walk)", default=1.75e-4,
-              minimum=0.0, maximum=0.1),
-    ParamSpec("imu_bias_stability", "float", "standard deviation of the constant gyro bias "
-              "per axis [rad/s], integrated into the orientation (drift)", default=4.8e-5,
-              minimum=0.0, maximum=0.1),
-    ParamSpec("imu_accel_noise_density", "float", "accelerometer white noise density "
-              "[m/s^2/sqrt(Hz)]", default=5.9e-4, minimum=0.0, maximum=1.0),
-    ParamSpec("ft_force_noise", "float", "F/T force white noise per axis and sample [N]",
-              default=0.3, minimum=0.0, maximum=50.0),
-    ParamSpec("ft_torque_noise", "float", "F/T torque white noise per axis and sample [N m]",
-              default=0.015, minimum=0.0, maximum=5.0),
-    ParamSpec("ft_force_offset", "float", "standard deviation of the constant F/T force offset "
-              "per axis [N]", default=2.0, minimum=0.0, maximum=100.0),
-    ParamSpec("ft_torque_offset", "float", "standard deviation of the constant F/T torque "
-              "offset per axis [N m]", default=0.1, minimum=0.0, maximum=10.0),
-)
 
 
 @dataclass(frozen=True)
 class SensorModelConfig(ParamsConfig):
     """Validated sensor error settings (see :data:`SENSOR_PARAMS`)."""
 
-    ideal_sensors: bool
-    sensor_seed: int
-    encoder_bits: int
-    imu_tilt_accuracy: float
-    imu_noise_density: float
-    imu_bias_stability: float
-    imu_accel_noise_density: float
-    ft_force_noise: float
-    ft_torque_noise: float
-    ft_force_offset: float
-    ft_torque_offset: float
+    ideal_sensors: bool = param("true: publish the simulator's exact readings (no "
+                                "quantisation, noise, offsets or drift)", default=False)
+    sensor_seed: int = param("seed of the sensor noise and offsets (the same seed gives the "
+                             "same readings)", default=1, minimum=0, maximum=2**31 - 1)
+    encoder_bits: int = param("joint encoder resolution: 2 pi / 2^bits rad per count",
+                              default=19, minimum=8, maximum=32)
+    imu_tilt_accuracy: float = param("standard deviation of the IMU's constant roll and pitch "
+                                     "error [rad]", default=0.0035, minimum=0.0, maximum=0.1)
+    imu_noise_density: float = param(
+        "gyro white noise density [rad/s/sqrt(Hz)], integrated into the orientation (angle "
+        "random walk)", default=1.75e-4, minimum=0.0, maximum=0.1)
+    imu_bias_stability: float = param(
+        "standard deviation of the constant gyro bias per axis [rad/s], integrated into the "
+        "orientation (drift)", default=4.8e-5, minimum=0.0, maximum=0.1)
+    imu_accel_noise_density: float = param("accelerometer white noise density "
+                                           "[m/s^2/sqrt(Hz)]", default=5.9e-4, minimum=0.0,
+                                           maximum=1.0)
+    ft_force_noise: float = param("F/T force white noise per axis and sample [N]",
+                                  default=0.3, minimum=0.0, maximum=50.0)
+    ft_torque_noise: float = param("F/T torque white noise per axis and sample [N m]",
+                                   default=0.015, minimum=0.0, maximum=5.0)
+    ft_force_offset: float = param("standard deviation of the constant F/T force offset per "
+                                   "axis [N]", default=2.0, minimum=0.0, maximum=100.0)
+    ft_torque_offset: float = param("standard deviation of the constant F/T torque offset per "
+                                    "axis [N m]", default=0.1, minimum=0.0, maximum=10.0)
+
+
+SENSOR_PARAMS = param_specs(SensorModelConfig)
 
 
 def _quat_of_rotvec(e: list[float]) -> tuple[float, float, float, float]:

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Self
+from typing import Any, Self, get_type_hints
 
 import yaml
 
@@ -58,14 +58,15 @@ DEFAULT_PARAMS_FILE = CONFIG_DIR / "cp_walking.yaml"
 
 
 class ParamsConfig:
-    """Base of the stages' frozen config dataclasses: one field per :class:`ParamSpec`."""
+    """Base of the stages' frozen config dataclasses: each field declares its parameter
+    (:func:`param`, or :func:`shared_param` for a spec two nodes declare), and
+    :func:`param_specs` derives the :class:`ParamSpec` of every field from it."""
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> Self:
         """The config of the validated parameters ``p`` (extra keys are ignored; a missing
         one raises ``KeyError`` naming it)."""
         return cls(**{f.name: p[f.name] for f in fields(cls)})  # type: ignore[arg-type]
-
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,64 @@ class ParamSpec:
 
 
 KINDS = ("float", "int", "bool", "str", "float_list", "str_list")
+
+
+#: the key of a config field's parameter declaration in its ``dataclasses.field`` metadata
+PARAM_KEY = "cp_walking.param"
+
+
+def param(description: str, *, minimum: float | None = None, maximum: float | None = None,
+          choices: Iterable[str] = (), default: Any = None,
+          live: bool = False) -> Any:  # noqa: ANN401 - as dataclasses.field
+    """A :class:`ParamsConfig` field declaring its parameter: the :class:`ParamSpec` fields
+    but name (the field's) and kind (its type, :func:`param_specs`). The field gets no
+    dataclass default, it stays required: ``default`` is the parameter's (the value when the
+    params file has none)."""
+    return field(metadata={PARAM_KEY: {
+        "description": description, "minimum": minimum, "maximum": maximum,
+        "choices": tuple(choices), "default": default, "live": live}})
+
+
+def shared_param(spec: ParamSpec) -> Any:  # noqa: ANN401 - as dataclasses.field
+    """A :class:`ParamsConfig` field whose parameter is ``spec``, declared once elsewhere
+    because another node declares it too (its name and kind must be the field's)."""
+    return field(metadata={PARAM_KEY: spec})
+
+
+#: the parameter kind of each supported field type (the validated list values are lists)
+_KIND_OF_TYPE: dict[Any, str] = {
+    float: "float", int: "int", bool: "bool", str: "str",
+    tuple[float, ...]: "float_list", list[float]: "float_list",
+    tuple[str, ...]: "str_list", list[str]: "str_list",
+}
+
+
+def param_specs(cls: type[ParamsConfig]) -> tuple[ParamSpec, ...]:
+    """The :class:`ParamSpec` of each field of the config dataclass ``cls``, in field order:
+    name = the field's, kind from its type (float, int, bool, str; ``tuple[float, ...]`` or
+    ``list[float]``: float_list; the same of str: str_list), the rest from its :func:`param`
+    (or :func:`shared_param`) metadata. TypeError naming the field for an unsupported type or
+    a field declared without them. Called once per class, at import."""
+    hints = get_type_hints(cls)
+    out = []
+    for f in fields(cls):  # type: ignore[arg-type]
+        where = f"{cls.__name__}.{f.name}"
+        kind = _KIND_OF_TYPE.get(hints[f.name])
+        if kind is None:
+            raise TypeError(f"{where}: unsupported parameter type {hints[f.name]!r} (float, "
+                            "int, bool, str, or a tuple or list of float or of str)")
+        declared = f.metadata.get(PARAM_KEY)
+        if isinstance(declared, ParamSpec):
+            if (declared.name, declared.kind) != (f.name, kind):
+                raise TypeError(f"{where}: {kind} field declared as the {declared.kind} "
+                                f"parameter {declared.name!r}")
+            out.append(declared)
+        elif isinstance(declared, Mapping):
+            out.append(ParamSpec(f.name, kind, **declared))
+        else:
+            raise TypeError(f"{where}: no parameter declaration (declare the field with "
+                            "param(...) or shared_param(...))")
+    return tuple(out)
 
 
 def check_bounds(where: str, spec: ParamSpec, value: Any) -> None:

@@ -43,7 +43,7 @@ from cp_walking.core.control.step_adjustment import (
 from cp_walking.core.control.support_polygon import SupportRegion, support_region
 from cp_walking.core.errors import ParameterError
 from cp_walking.core.model.robot_model import RobotModel
-from cp_walking.core.params import ParamsConfig, ParamSpec, retuned
+from cp_walking.core.params import ParamsConfig, param, param_specs, retuned
 from cp_walking.core.plan.footsteps import (
     FootPose,
     FootstepPlan,
@@ -74,58 +74,50 @@ class CpLaw(StrEnum):
 #: rebuilding the hull costs ~11 us; the projection is then exact to 0.1 mm
 REGION_REUSE_TOL = 1e-4
 
-CP_CONTROLLER_PARAMS = (
-    ParamSpec("controller", "str", "CP tracking law: 'lip' (5) or 'extended' (17)-(18)",
-              choices=tuple(CpLaw)),
-    ParamSpec("t_ech", "float", "end-of-control-horizon time T_ech of (5)/(18) [s]",
-              minimum=1e-3, maximum=2.0, live=True),
-    ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
-              minimum=0.0, maximum=60.0),
-    ParamSpec("min_double_support", "float", "both feet support at least this long around "
-              "each step switch, centred on it, also when the plan's ZMP reference has no "
-              "double support (double_support: 0, the paper's) [s]", minimum=0.0, maximum=0.3),
-    ParamSpec("support_margin", "float", "the support polygon used for the projection is the "
-              "hull of the soles shrunk by this margin on every side [m] (0 = the paper's)",
-              minimum=0.0, maximum=0.04),
-    ParamSpec("preview_steps", "int", "footprints after the current one in the backward "
-              "recursion (paper: 3)", minimum=1, maximum=1000),
-    ParamSpec("step_adjustment", "bool", "move the swinging foot's footprint (and the plan "
-              "after it) when the CP cannot reach its end-of-step reference with the ZMP in "
-              "the support polygon (:mod:`cp_walking.core.control.step_adjustment`)"),
-    ParamSpec("step_adjustment_threshold", "float", "a step adjustment that would move the "
-              "footprint less than this is not made [m]: it bounds the plan revisions of a "
-              "push", minimum=1e-4, maximum=0.1),
-    ParamSpec("step_adjustment_window", "float", "the swing foot's footprint may move until "
-              "this swing phase s in (0, 1]: later the foot cannot follow", minimum=0.05,
-              maximum=1.0),
-    ParamSpec("step_adjustment_com_drop", "float", "vertical motion in recovery: when a step "
-              "adjustment puts the footprint step_adjustment_lower_reach or farther from the "
-              "stance foot, the planned CoM height is lowered by this much for the rest of the "
-              "walk, once, as fast as the plan's vertical acceleration bound allows [m] (0: "
-              "never; below fall_com_drop)", minimum=0.0, maximum=0.1),
-    ParamSpec("step_adjustment_lower_reach", "float", "an adjusted footprint this far or "
-              "farther ahead of or behind the stance foot (stance frame) lowers the CoM by "
-              "step_adjustment_com_drop: the legs do not reach it at the nominal height [m]",
-              minimum=0.1, maximum=1.0),
-    *FALL_DETECTION_PARAMS,
-)
-
 
 @dataclass(frozen=True)
 class CpControllerConfig(ParamsConfig):
     """Validated settings of the CP controller (see :data:`CP_CONTROLLER_PARAMS`)."""
 
-    controller: str
-    t_ech: float
-    walk_start_time: float
-    min_double_support: float
-    support_margin: float
-    preview_steps: int
-    step_adjustment: bool
-    step_adjustment_threshold: float
-    step_adjustment_window: float
-    step_adjustment_com_drop: float
-    step_adjustment_lower_reach: float
+    controller: str = param("CP tracking law: 'lip' (5) or 'extended' (17)-(18)",
+                            choices=tuple(CpLaw))
+    t_ech: float = param("end-of-control-horizon time T_ech of (5)/(18) [s]", minimum=1e-3,
+                         maximum=2.0, live=True)
+    walk_start_time: float = param("sim time at which the plan starts [s]", minimum=0.0,
+                                   maximum=60.0)
+    min_double_support: float = param(
+        "both feet support at least this long around each step switch, centred on it, also "
+        "when the plan's ZMP reference has no double support (double_support: 0, the "
+        "paper's) [s]", minimum=0.0, maximum=0.3)
+    support_margin: float = param(
+        "the support polygon used for the projection is the hull of the soles shrunk by this "
+        "margin on every side [m] (0 = the paper's)", minimum=0.0, maximum=0.04)
+    preview_steps: int = param("footprints after the current one in the backward recursion "
+                               "(paper: 3)", minimum=1, maximum=1000)
+    step_adjustment: bool = param(
+        "move the swinging foot's footprint (and the plan after it) when the CP cannot reach "
+        "its end-of-step reference with the ZMP in the support polygon "
+        "(:mod:`cp_walking.core.control.step_adjustment`)")
+    step_adjustment_threshold: float = param(
+        "a step adjustment that would move the footprint less than this is not made [m]: it "
+        "bounds the plan revisions of a push", minimum=1e-4, maximum=0.1)
+    step_adjustment_window: float = param(
+        "the swing foot's footprint may move until this swing phase s in (0, 1]: later the "
+        "foot cannot follow", minimum=0.05, maximum=1.0)
+    step_adjustment_com_drop: float = param(
+        "vertical motion in recovery: when a step adjustment puts the footprint "
+        "step_adjustment_lower_reach or farther from the stance foot, the planned CoM height "
+        "is lowered by this much for the rest of the walk, once, as fast as the plan's "
+        "vertical acceleration bound allows [m] (0: never; below fall_com_drop)", minimum=0.0,
+        maximum=0.1)
+    step_adjustment_lower_reach: float = param(
+        "an adjusted footprint this far or farther ahead of or behind the stance foot (stance "
+        "frame) lowers the CoM by step_adjustment_com_drop: the legs do not reach it at the "
+        "nominal height [m]", minimum=0.1, maximum=1.0)
+
+
+#: the CP controller node's parameters: its config's, then the fall detector's
+CP_CONTROLLER_PARAMS = (*param_specs(CpControllerConfig), *FALL_DETECTION_PARAMS)
 
 
 def check_recovery_drop(config: CpControllerConfig, fall: FallDetectorConfig) -> None:

@@ -51,31 +51,27 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from cp_walking.core.control.support_polygon import support_region
-from cp_walking.core.params import ParamsConfig, ParamSpec
+from cp_walking.core.params import ParamsConfig, param, param_specs
 from cp_walking.core.state import ContactState, EstimatedState
-
-FALL_DETECTION_PARAMS = (
-    ParamSpec("fall_cp_distance", "float", "fall when the capture point is farther than this "
-              "outside the hull of both soles (estimated poses) [m]", minimum=0.01,
-              maximum=5.0),
-    ParamSpec("fall_tilt", "float", "fall when the pelvis tilt from the vertical measured by "
-              "the IMU (before the stance-foot correction) exceeds this [rad]", minimum=0.01,
-              maximum=1.57),
-    ParamSpec("fall_com_drop", "float", "fall when the estimated CoM is this far below the "
-              "planned CoM height [m]", minimum=0.01, maximum=1.0),
-    ParamSpec("fall_no_contact_time", "float", "fall when no foot has been in contact "
-              "(F/T) for longer than this [s]", minimum=0.001, maximum=10.0),
-)
 
 
 @dataclass(frozen=True)
 class FallDetectorConfig(ParamsConfig):
     """Thresholds of :class:`FallDetector` (see :data:`FALL_DETECTION_PARAMS`)."""
 
-    fall_cp_distance: float
-    fall_tilt: float
-    fall_com_drop: float
-    fall_no_contact_time: float
+    fall_cp_distance: float = param("fall when the capture point is farther than this outside "
+                                    "the hull of both soles (estimated poses) [m]",
+                                    minimum=0.01, maximum=5.0)
+    fall_tilt: float = param("fall when the pelvis tilt from the vertical measured by the IMU "
+                             "(before the stance-foot correction) exceeds this [rad]",
+                             minimum=0.01, maximum=1.57)
+    fall_com_drop: float = param("fall when the estimated CoM is this far below the planned "
+                                 "CoM height [m]", minimum=0.01, maximum=1.0)
+    fall_no_contact_time: float = param("fall when no foot has been in contact (F/T) for "
+                                        "longer than this [s]", minimum=0.001, maximum=10.0)
+
+
+FALL_DETECTION_PARAMS = param_specs(FallDetectorConfig)
 
 
 class FallCriterion(StrEnum):

@@ -43,25 +43,24 @@ from numpy.typing import ArrayLike, NDArray
 from cp_walking.core.control.swing import min_jerk_blend
 from cp_walking.core.model.dls_ik import standing_configuration
 from cp_walking.core.model.robot_model import RobotModel
-from cp_walking.core.params import ParamsConfig, ParamSpec
+from cp_walking.core.params import ParamsConfig, param, param_specs
 
 #: max of the minimum-jerk blend's derivative b'(u) = 30 u^2 (1 - u)^2, at u = 1/2
 PEAK_BLEND_RATE = 1.875
-
-SAFE_POSTURE_PARAMS = (
-    ParamSpec("fall_crouch_dz", "float", "CoM height of the crouch commanded after a detected "
-              "fall, relative to the nominal CoM height [m]", minimum=-0.3, maximum=0.0),
-    ParamSpec("fall_joint_speed", "float", "peak joint speed of the move into the crouch "
-              "[rad/s]", minimum=0.1, maximum=20.0),
-)
 
 
 @dataclass(frozen=True)
 class SafePostureConfig(ParamsConfig):
     """Settings of :class:`SafePosture` (see :data:`SAFE_POSTURE_PARAMS`)."""
 
-    fall_crouch_dz: float
-    fall_joint_speed: float
+    fall_crouch_dz: float = param("CoM height of the crouch commanded after a detected fall, "
+                                  "relative to the nominal CoM height [m]", minimum=-0.3,
+                                  maximum=0.0)
+    fall_joint_speed: float = param("peak joint speed of the move into the crouch [rad/s]",
+                                    minimum=0.1, maximum=20.0)
+
+
+SAFE_POSTURE_PARAMS = param_specs(SafePostureConfig)
 
 
 class SafePosture:

@@ -41,7 +41,7 @@ from cp_walking.core.filters import lowpass_gain
 from cp_walking.core.model.analytic_leg_ik import ClosedFormIK
 from cp_walking.core.model.dls_ik import LEVEL, IKResult, WholeBodyIK
 from cp_walking.core.model.robot_model import RobotModel
-from cp_walking.core.params import ParamsConfig, ParamSpec, retuned
+from cp_walking.core.params import ParamsConfig, param, param_specs, retuned
 from cp_walking.core.plan.footsteps import FootstepPlan, footholds_by_side, nearest_foothold
 from cp_walking.core.plan.gait import GaitSchedule
 from cp_walking.core.sensors import elapsed_periods
@@ -77,60 +77,48 @@ class ZmpModel(StrEnum):
     LIP = "lip"  #: F_z = m g and the planned CoM height
 
 
-WHOLE_BODY_PARAMS = (
-    ParamSpec("zmp_model", "str", "F_z and z in (21)-(22): 'measured' (the paper's: the F/T "
-              "sum and the estimated CoM height, with the measured moment terms in the "
-              "feedforward) or 'lip' (F_z = m g, the planned CoM height, no moment term); the "
-              "same for both CP laws", choices=tuple(ZmpModel)),
-    ParamSpec("k_f", "float", "force gain k_f of (21)-(22) [1/kg]", minimum=1e-6, maximum=10.0,
-              live=True),
-    ParamSpec("feedforward_gain", "float", "gain of the model feedforward F_x,d/m "
-              "(0 = the paper's pure (22))", minimum=0.0, maximum=2.0),
-    ParamSpec("zmp_filter_time", "float", "time constant of a first-order filter on the "
-              "projected ZMP before (21)-(22) [s]: the ZMP control bandwidth; it keeps the "
-              "commanded CoM acceleration from jumping, which stiff joints turn into foot "
-              "tilting", minimum=0.0, maximum=0.2, live=True),
-    ParamSpec("accel_limit", "float", "bound on the commanded CoM acceleration [m/s^2]",
-              minimum=0.1, maximum=100.0),
-    ParamSpec("touchdown_depth", "float", "how far below the expected ground a swing foot that "
-              "has not touched down by its landing time searches [m]", minimum=0.0, maximum=0.05),
-    ParamSpec("touchdown_speed", "float", "vertical speed of the final approach and of the "
-              "ground search [m/s]", minimum=0.001, maximum=1.0),
-    ParamSpec("swing_height", "float", "swing foot lift height [m]", minimum=0.0, maximum=0.3),
-    ParamSpec("walk_start_time", "float", "sim time at which the plan starts [s]",
-              minimum=0.0, maximum=60.0),
-    ParamSpec("min_double_support", "float", "both feet stay on the ground at least this long "
-              "around each step switch, centred on it (see cp_controller) [s]", minimum=0.0,
-              maximum=0.3),
-    ParamSpec("dt", "float", "control period [s]", minimum=1e-5, maximum=0.1),
-    ParamSpec("ik_solver", "str", "whole-body IK: 'closed_form' (analytic legs, pelvis placed "
-              "for the CoM; this biped's leg layout) or 'dls' (damped least squares on "
-              "pinocchio Jacobians, any model)", choices=tuple(IkSolver)),
-    ParamSpec("ik_max_iterations", "int", "IK iterations per tick", minimum=1, maximum=100),
-    ParamSpec("ik_tolerance", "float", "IK convergence tolerance [m, rad]", minimum=1e-10,
-              maximum=1e-3),
-    *SAFE_POSTURE_PARAMS,
-)
-
-
 @dataclass(frozen=True)
 class WholeBodyConfig(ParamsConfig):
     """Validated settings of :class:`WholeBodyStage` (see :data:`WHOLE_BODY_PARAMS`)."""
 
-    zmp_model: str
-    k_f: float
-    feedforward_gain: float
-    zmp_filter_time: float
-    accel_limit: float
-    touchdown_depth: float
-    touchdown_speed: float
-    swing_height: float
-    walk_start_time: float
-    min_double_support: float
-    dt: float
-    ik_solver: str
-    ik_max_iterations: int
-    ik_tolerance: float
+    zmp_model: str = param(
+        "F_z and z in (21)-(22): 'measured' (the paper's: the F/T sum and the estimated CoM "
+        "height, with the measured moment terms in the feedforward) or 'lip' (F_z = m g, the "
+        "planned CoM height, no moment term); the same for both CP laws",
+        choices=tuple(ZmpModel))
+    k_f: float = param("force gain k_f of (21)-(22) [1/kg]", minimum=1e-6, maximum=10.0,
+                       live=True)
+    feedforward_gain: float = param("gain of the model feedforward F_x,d/m (0 = the paper's "
+                                    "pure (22))", minimum=0.0, maximum=2.0)
+    zmp_filter_time: float = param(
+        "time constant of a first-order filter on the projected ZMP before (21)-(22) [s]: the "
+        "ZMP control bandwidth; it keeps the commanded CoM acceleration from jumping, which "
+        "stiff joints turn into foot tilting", minimum=0.0, maximum=0.2, live=True)
+    accel_limit: float = param("bound on the commanded CoM acceleration [m/s^2]", minimum=0.1,
+                               maximum=100.0)
+    touchdown_depth: float = param(
+        "how far below the expected ground a swing foot that has not touched down by its "
+        "landing time searches [m]", minimum=0.0, maximum=0.05)
+    touchdown_speed: float = param("vertical speed of the final approach and of the ground "
+                                   "search [m/s]", minimum=0.001, maximum=1.0)
+    swing_height: float = param("swing foot lift height [m]", minimum=0.0, maximum=0.3)
+    walk_start_time: float = param("sim time at which the plan starts [s]", minimum=0.0,
+                                   maximum=60.0)
+    min_double_support: float = param(
+        "both feet stay on the ground at least this long around each step switch, centred on "
+        "it (see cp_controller) [s]", minimum=0.0, maximum=0.3)
+    dt: float = param("control period [s]", minimum=1e-5, maximum=0.1)
+    ik_solver: str = param(
+        "whole-body IK: 'closed_form' (analytic legs, pelvis placed for the CoM; this biped's "
+        "leg layout) or 'dls' (damped least squares on pinocchio Jacobians, any model)",
+        choices=tuple(IkSolver))
+    ik_max_iterations: int = param("IK iterations per tick", minimum=1, maximum=100)
+    ik_tolerance: float = param("IK convergence tolerance [m, rad]", minimum=1e-10,
+                                maximum=1e-3)
+
+
+#: the ZMP admittance controller node's parameters: its config's, then the safe posture's
+WHOLE_BODY_PARAMS = (*param_specs(WholeBodyConfig), *SAFE_POSTURE_PARAMS)
 
 
 #: [rad] on terrain a swinging sole pitches so that its ankle pitch keeps this far from the

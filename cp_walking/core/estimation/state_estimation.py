@@ -38,7 +38,7 @@ from cp_walking.core.estimation.wrench_estimation import (
 )
 from cp_walking.core.filters import cutoff_time_constant, lowpass_gain
 from cp_walking.core.model.robot_model import RobotModel
-from cp_walking.core.params import ParamsConfig, ParamSpec
+from cp_walking.core.params import ParamsConfig, param, param_specs, shared_param
 from cp_walking.core.plan.footsteps import FootPose, nearest_foothold
 from cp_walking.core.sensors import SensorFrame, elapsed_periods
 from cp_walking.core.state import ContactState, EstimatedState
@@ -64,38 +64,30 @@ def base_tilt(q_imu: tuple[float, float, float, float],
     return math.atan2(2.0 * math.hypot(x * z + w * y, y * z - w * x), 1.0 - 2.0 * (x * x + y * y))
 
 
-STATE_ESTIMATOR_PARAMS = (
-    ParamSpec("contact_on_threshold", "float", "F_z above which a foot is in contact [N]",
-              minimum=0.0, maximum=2000.0),
-    ParamSpec("contact_off_threshold", "float", "F_z below which a foot leaves contact [N]",
-              minimum=0.0, maximum=2000.0),
-    ParamSpec("com_velocity_cutoff", "float", "low-pass cutoff of the CoM velocity [Hz]",
-              minimum=0.1, maximum=500.0),
-    ParamSpec("multibody_cutoff", "float", "low-pass cutoff of the z-double-dot and "
-              "angular-momentum-rate estimates [Hz]", minimum=0.1, maximum=500.0),
-    ParamSpec("compensate_sole_weight", "bool", "add the sole weight below each F/T sensor"),
-    ParamSpec("tilt_correction_time", "float", "time constant of the IMU roll/pitch correction "
-              "from the flat stance foot [s] (0 = IMU attitude as measured)", minimum=0.0,
-              maximum=100.0),
-    ParamSpec("ft_rezero", "bool", "re-zero each foot F/T sensor while its foot is in the air"),
-    ParamSpec("dt", "float", "estimator period (sim step) [s]", minimum=1e-5, maximum=0.1),
-    CONTROL_RATE_PARAM,
-)
-
-
 @dataclass(frozen=True)
 class EstimatorConfig(ParamsConfig):
     """Validated settings of :class:`StateEstimator` (see :data:`STATE_ESTIMATOR_PARAMS`)."""
 
-    contact_on_threshold: float
-    contact_off_threshold: float
-    com_velocity_cutoff: float
-    multibody_cutoff: float
-    compensate_sole_weight: bool
-    tilt_correction_time: float
-    ft_rezero: bool
-    dt: float
-    control_rate: float  # the node's (and the runner's) gating; see core.control_rate
+    contact_on_threshold: float = param("F_z above which a foot is in contact [N]",
+                                        minimum=0.0, maximum=2000.0)
+    contact_off_threshold: float = param("F_z below which a foot leaves contact [N]",
+                                         minimum=0.0, maximum=2000.0)
+    com_velocity_cutoff: float = param("low-pass cutoff of the CoM velocity [Hz]", minimum=0.1,
+                                       maximum=500.0)
+    multibody_cutoff: float = param("low-pass cutoff of the z-double-dot and "
+                                    "angular-momentum-rate estimates [Hz]", minimum=0.1,
+                                    maximum=500.0)
+    compensate_sole_weight: bool = param("add the sole weight below each F/T sensor")
+    tilt_correction_time: float = param(
+        "time constant of the IMU roll/pitch correction from the flat stance foot [s] (0 = IMU "
+        "attitude as measured)", minimum=0.0, maximum=100.0)
+    ft_rezero: bool = param("re-zero each foot F/T sensor while its foot is in the air")
+    dt: float = param("estimator period (sim step) [s]", minimum=1e-5, maximum=0.1)
+    #: the node's (and the runner's) gating; declared with the sim bridge's, see core.control_rate
+    control_rate: float = shared_param(CONTROL_RATE_PARAM)
+
+
+STATE_ESTIMATOR_PARAMS = param_specs(EstimatorConfig)
 
 
 def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:
