@@ -8,8 +8,11 @@ yaw): ``forward``, ``backward``, ``inward`` (toward the stance foot's side: in t
 step 1 swings the left foot, so inward is -y) and ``outward``.
 
 A walk survives when :func:`~cp_walking.app.runner.run_walk` ends with ``metrics["fell"]``
-false and every planned step made (``steps_completed == steps_planned``); a walk that raises
-counts as a fall, its message kept in the result's ``errors``.
+false and every planned step made (``steps_completed == steps_planned``); a walk that raises a
+:class:`~cp_walking.core.errors.CpWalkingError` (a state the stages refuse to go on from)
+counts as a fall, its message kept in the result's ``errors``. A bad parameter or push is an
+input error of the command (checked before the searches start), and any other exception is a
+bug: it propagates, from a worker process too, and ends the command with its traceback.
 
 The search (:func:`bisect_impulse`, pure) runs on the grid of ``resolution`` (0.5 N s): the
 survived lower bound starts at 0 (the undisturbed walk is assumed to walk; it is not rerun),
@@ -37,16 +40,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cp_walking.app.arg_types import positive_int
+from cp_walking.app.suite import SuiteError, check_params, each_finished
 from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError
 from cp_walking.core.params import CONFIG_DIR, DEFAULT_PARAMS_FILE
 from cp_walking.core.plan.footsteps import FootstepPlan, feet_before_steps, load_plan, other_side
@@ -220,8 +222,10 @@ def combinations(laws: Iterable[str], adjustments: Iterable[bool],
 def walk_survives(plan: FootstepPlan, combo: Combination, push: Push,
                   params_file: str | Path = DEFAULT_PARAMS_FILE) -> tuple[bool, str | None]:
     """Walk ``plan`` with ``push`` in the configuration of ``combo``: (survived, the error
-    message of a walk that raised, else None). Survived: no fall and every planned step."""
-    from cp_walking.app.runner import run_walk
+    message of a walk that raised a :class:`CpWalkingError`, else None). Survived: no fall and
+    every planned step. A bad parameter or push, and any exception that is not a
+    :class:`CpWalkingError` (a bug), propagates."""
+    from cp_walking.app.runner import run_walk  # MuJoCo and pinocchio: in the worker only
     from sim_bridge.disturbance import PushError
 
     try:
@@ -229,7 +233,7 @@ def walk_survives(plan: FootstepPlan, combo: Combination, push: Push,
                      overrides=combo.overrides()).metrics
     except (ParameterError, PushError):
         raise  # bad input, not an outcome (checked before the searches start)
-    except Exception as exc:  # noqa: BLE001 - a walk that breaks down is a fall
+    except CpWalkingError as exc:  # a walk the stages refuse to go on with is a fall
         return False, f"{type(exc).__name__}: {exc}"
     return (not m["fell"] and m["steps_completed"] == m["steps_planned"]), None
 
@@ -262,7 +266,9 @@ def run_push_test(plan: FootstepPlan, combos: Sequence[Combination], setup: Push
                   params_file: str | Path = DEFAULT_PARAMS_FILE, jobs: int = 2,
                   say: Callable[[str], None] = lambda _s: None) -> list[dict[str, Any]]:
     """Every combination's :func:`search`; the rows in ``combos`` order. ``jobs`` > 1: a
-    pool of spawned processes, one search per task; ``say`` gets a line per finished one."""
+    pool of spawned processes, one search per task (:func:`~cp_walking.app.suite.
+    each_finished`: an exception in a worker propagates); ``say`` gets a line per finished
+    one."""
     rows: list[dict[str, Any] | None] = [None] * len(combos)
 
     def finish(i: int, row: dict[str, Any]) -> None:
@@ -272,17 +278,9 @@ def run_push_test(plan: FootstepPlan, combos: Sequence[Combination], setup: Push
             f"{'on' if row['step_adjustment'] else 'off'}, {row['direction']}: "
             f"{_cell(row)} N s ({row['runs']} walks, {row['wall_time_s']:.1f} s)")
 
-    if jobs <= 1 or len(combos) <= 1:
-        for i, c in enumerate(combos):
-            finish(i, search(plan, c, setup, params_file))
-        return rows  # type: ignore[return-value]
-    ctx = multiprocessing.get_context("spawn")  # fresh interpreters: nothing forked mid-state
-    with ProcessPoolExecutor(max_workers=min(jobs, len(combos)), mp_context=ctx) as pool:
-        futures: dict[Future, int] = {
-            pool.submit(search, plan, c, setup, str(params_file)): i
-            for i, c in enumerate(combos)}
-        for fut in as_completed(futures):
-            finish(futures[fut], fut.result())
+    calls = [(plan, c, setup, str(params_file)) for c in combos]
+    for i, row in each_finished(search, calls, jobs):
+        finish(i, row)
     return rows  # type: ignore[return-value]
 
 
@@ -401,8 +399,6 @@ def _adjustments(args: argparse.Namespace, one: bool) -> tuple[bool, ...]:
 
 def _prepare(args: argparse.Namespace) -> tuple[FootstepPlan, PushSetup, list[Combination]]:
     """Check every argument, the plan and the params file; PushTestError on the first bad."""
-    from cp_walking.app.suite import SuiteError, check_params
-
     one = args.plot_recovery is not None
     if one and args.impulse is None:
         raise PushTestError("--plot-recovery needs --impulse X [N s]")
@@ -434,15 +430,13 @@ def _prepare(args: argparse.Namespace) -> tuple[FootstepPlan, PushSetup, list[Co
 
 
 def cmd_push_test(args: argparse.Namespace) -> int:
-    """CLI handler of ``cp-walking push-test``."""
+    """CLI handler of ``cp-walking push-test``: 0 done, 1 the ``--plot-recovery`` walk fell;
+    a bad input raises a :class:`PushTestError` (exit 2 in :func:`cp_walking.app.cli.main`)
+    before any walk."""
     def say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
-    try:
-        plan, setup, combos = _prepare(args)
-    except PushTestError as exc:
-        print(f"cp-walking push-test: {exc}", file=sys.stderr)
-        return 2
+    plan, setup, combos = _prepare(args)
     t0 = time.perf_counter()
     if args.plot_recovery is not None:
         (combo,) = combos

@@ -7,8 +7,10 @@ and ``plan.yaml`` that ``cp-walking terrain --out`` wrote, :func:`suite_cases`);
 W.yaml`` walks the selected plans on one world. Every plan and world is loaded and validated
 before anything runs (a bad one: exit 2). The
 walks (plan x law, each :func:`cp_walking.app.runner.run_walk`) run in a pool of ``--jobs``
-processes; each walk is deterministic, so the rows do not depend on the number of jobs. A walk
-that raises (e.g. the estimator giving up when the robot collapses) is a row marked fell.
+processes; each walk is deterministic, so the rows do not depend on the number of jobs. A fall
+is a result (``metrics["fell"]``). A walk that raises a :class:`CpWalkingError` (an input or a
+state the stages refuse, e.g. the estimator giving up) is a row marked fell with the message;
+any other exception is a bug and propagates, from a worker process too: no row, a traceback.
 
 Exit code: 0 when every run walked (no fall, all planned steps), 1 otherwise, 2 for a bad plan
 file, params file or argument.
@@ -26,22 +28,24 @@ import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from cp_walking.app.arg_types import positive_int
 from cp_walking.app.evaluation.metrics import METRIC_KEYS
 from cp_walking.core import params
-from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError
+from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError, RobotModelError
+from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.plan.footsteps import DEFAULT_LIMITS, FootstepPlan, ReachLimits, load_plan
 
 if TYPE_CHECKING:
     from cp_walking.app.bag_commands import Subparsers
 
 LAWS = ("lip", "extended")
+R = TypeVar("R")
 #: plan names (file stems) that ``--quick`` keeps
 QUICK_PLANS = ("01_paper", "02_paper_no_double_support", "11_turn_arc_left_15deg")
 #: (header, markdown header, row key, format) of each table column (what the headers mean:
@@ -224,15 +228,16 @@ def _row(name: str, path: Path, law: str, steps_planned: int, metrics: dict[str,
 
 def walk_row(sp: SuitePlan, law: str, params_file: str,
              robot: str | None = None) -> tuple[dict[str, Any], float]:
-    """Walk one plan (on its world) with one law; the row and the wall time [s]. Never raises:
-    a walk that raises gives a row marked fell with the error message."""
-    from cp_walking.app.runner import run_walk
+    """Walk one plan (on its world) with one law; the row and the wall time [s]. A walk that
+    raises a :class:`CpWalkingError` gives a row marked fell with the error message; any
+    other exception (a bug) propagates."""
+    from cp_walking.app.runner import run_walk  # MuJoCo and pinocchio: in the worker only
 
     t0 = time.perf_counter()
     try:
         res = run_walk(sp.plan, law, params_file, robot=robot, overrides=sp.overrides())
         metrics, error = {**res.metrics, "late_liftoffs": res.late_liftoffs}, None
-    except Exception as exc:  # noqa: BLE001 - any failure of a walk is a result, not a crash
+    except CpWalkingError as exc:  # refused by a stage: the walk's result, not a crash
         metrics, error = None, f"{type(exc).__name__}: {exc}"
     return (_row(sp.name, sp.path, law, len(sp.plan.steps), metrics, error, sp.world),
             time.perf_counter() - t0)
@@ -259,24 +264,33 @@ def run_suite(plans: list[SuitePlan], laws: Iterable[str], params_file: str | Pa
         say(_progress_line(sum(r is not None for r in rows), len(runs), row, wall))
 
     args = [(p, law, str(params_file), robot) for p, law in runs]
-    if jobs <= 1 or len(runs) <= 1:
-        for i, a in enumerate(args):
-            finish(i, *walk_row(*a))
-        return rows  # type: ignore[return-value]
     order = sorted(range(len(runs)), key=lambda i: -runs[i][0].plan.duration)
-    ctx = multiprocessing.get_context("spawn")  # fresh interpreters: nothing forked mid-state
-    with ProcessPoolExecutor(max_workers=min(jobs, len(runs)), mp_context=ctx) as pool:
-        futures: dict[Future, int] = {pool.submit(walk_row, *args[i]): i for i in order}
-        for fut in as_completed(futures):
-            i = futures[fut]
-            try:
-                row, wall = fut.result()
-            except Exception as exc:  # noqa: BLE001 - e.g. the worker process died
-                p, law = runs[i]
-                row, wall = _row(p.name, p.path, law, len(p.plan.steps), None,
-                                 f"{type(exc).__name__}: {exc}", p.world), 0.0
-            finish(i, row, wall)
+    for i, (row, wall) in each_finished(walk_row, args, jobs, order):
+        finish(i, row, wall)
     return rows  # type: ignore[return-value]
+
+
+def each_finished(fn: Callable[..., R], calls: Sequence[tuple[Any, ...]], jobs: int,
+                  order: Sequence[int] | None = None) -> Iterator[tuple[int, R]]:
+    """``(i, fn(*calls[i]))`` for every call, as each finishes: in this process, in the given
+    order, when ``jobs`` <= 1 or there is one call; else in a pool of ``jobs`` spawned
+    processes, submitted in ``order`` (default the given one; ``fn`` a module-level function,
+    the arguments picklable). An exception of a call, in a worker too, propagates here (and the
+    calls not started are cancelled)."""
+    if jobs <= 1 or len(calls) <= 1:
+        for i, call in enumerate(calls):
+            yield i, fn(*call)
+        return
+    ctx = multiprocessing.get_context("spawn")  # fresh interpreters: nothing forked mid-state
+    with ProcessPoolExecutor(max_workers=min(jobs, len(calls)), mp_context=ctx) as pool:
+        futures: dict[Future[R], int] = {
+            pool.submit(fn, *calls[i]): i for i in (range(len(calls)) if order is None
+                                                   else order)}
+        try:
+            for fut in as_completed(futures):
+                yield futures[fut], fut.result()
+        finally:
+            pool.shutdown(cancel_futures=True)  # after an error: start no further call
 
 
 # ---------------------------------------------------------------- output
@@ -340,26 +354,19 @@ def write_json(rows: list[dict[str, Any]], path: str | Path) -> None:
 
 
 def cmd_suite(args: argparse.Namespace) -> int:
-    """CLI handler of ``cp-walking suite``."""
+    """CLI handler of ``cp-walking suite``: 0 every run walked, 1 otherwise; a bad input
+    raises a :class:`SuiteError` (exit 2 in :func:`cp_walking.app.cli.main`) before any walk."""
     def say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
-
-    from cp_walking.core.errors import RobotModelError
-    from cp_walking.core.model.robot_model import RobotModel
 
     try:
         limits = RobotModel.load(args.robot).reach_limits()
     except RobotModelError as exc:
-        print(f"cp-walking suite: bad robot {args.robot}: {exc}", file=sys.stderr)
-        return 2
-    try:
-        check_params(args.params)
-        plans = load_plans(selected_cases(args), limits, args.params)
-        if args.quick:
-            plans = quick_subset(plans)
-    except SuiteError as exc:
-        print(f"cp-walking suite: {exc}", file=sys.stderr)
-        return 2
+        raise SuiteError(f"bad robot {args.robot}: {exc}") from exc
+    check_params(args.params)
+    plans = load_plans(selected_cases(args), limits, args.params)
+    if args.quick:
+        plans = quick_subset(plans)
     laws = LAWS if args.controller == "both" else (args.controller,)
     say(f"[suite] {len(plans)} plans x {len(laws)} laws, {args.jobs} jobs")
     rows = run_suite(plans, laws, args.params, args.jobs, say, args.robot)

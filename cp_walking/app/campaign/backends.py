@@ -7,8 +7,12 @@ depend on where it ran (each run is deterministic), so the order in which runs f
 not matter: the table is built from the records in campaign order.
 
 ``on_done(spec, record, wall_time_s, failure)``: ``record`` is the run's record, or None with
-``failure`` the message when the run could not be executed at all (a worker process died):
-such a run is not a result and is not stored, so a later campaign retries it.
+``failure`` the message when the run could not be executed at all (a worker process or a Ray
+node died): such a run is not a result and is not stored, so a later campaign retries it. Any
+other exception of a run (a bug: :func:`~cp_walking.app.campaign.runs.execute_run` records a
+walk's :class:`~cp_walking.core.errors.CpWalkingError`) propagates from :meth:`Backend.run`,
+the runs not started are dropped, and the command ends with its traceback; the runs stored
+until then stay.
 
 Ray is imported only by :class:`RayBackend` (``pip install cp_walking[ray]``).
 """
@@ -23,6 +27,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from cp_walking.app.campaign.runs import CampaignError, RunSpec, execute_run
@@ -86,26 +91,24 @@ class LocalBackend:
     def run(self, specs: Sequence[RunSpec], on_done: OnDone) -> None:
         todo = _balanced(specs)
         if self.jobs <= 1 or len(todo) <= 1:
-            for spec in todo:
-                try:
-                    record, wall = execute_run(spec)
-                except Exception as exc:  # noqa: BLE001 - reported, not stored
-                    on_done(spec, None, 0.0, _failure(exc))
-                    continue
-                on_done(spec, record, wall, None)
+            for spec in todo:  # no worker to lose: an exception is the command's
+                on_done(spec, *execute_run(spec), None)
             return
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=min(self.jobs, len(todo)), mp_context=ctx,
                                  initializer=_exit_with_parent,
                                  initargs=(os.getpid(),)) as pool:
             futures: dict[Future, RunSpec] = {pool.submit(execute_run, s): s for s in todo}
-            for fut in as_completed(futures):
-                try:
-                    record, wall = fut.result()
-                except Exception as exc:  # noqa: BLE001 - e.g. the worker process died
-                    on_done(futures[fut], None, 0.0, _failure(exc))
-                    continue
-                on_done(futures[fut], record, wall, None)
+            try:
+                for fut in as_completed(futures):
+                    try:
+                        record, wall = fut.result()
+                    except BrokenProcessPool as exc:  # the worker died: reported, not stored
+                        on_done(futures[fut], None, 0.0, _failure(exc))
+                        continue
+                    on_done(futures[fut], record, wall, None)
+            finally:
+                pool.shutdown(cancel_futures=True)  # after an error: start no further run
 
 
 def check_address(address: str) -> None:
@@ -163,8 +166,8 @@ class RayBackend:
         if self._ray is None:
             self.connect()
         ray = self._ray
-        # a worker that dies is retried (runs are deterministic); a walk that raises is a
-        # record, not an exception, so there is nothing else to retry
+        # a worker that dies is retried (runs are deterministic); a walk that raises a
+        # CpWalkingError is a record, any other exception a bug: nothing else to retry
         task = ray.remote(num_cpus=1, max_retries=2)(execute_run)
         pending = {task.remote(s): s for s in _balanced(specs)}
         try:
@@ -174,7 +177,9 @@ class RayBackend:
                     spec = pending.pop(ref)
                     try:
                         record, wall = ray.get(ref)
-                    except Exception as exc:  # noqa: BLE001 - the task could not complete
+                    except ray.exceptions.RayTaskError:
+                        raise  # execute_run raised: a bug, the campaign's error
+                    except ray.exceptions.RayError as exc:  # its worker or node was lost
                         on_done(spec, None, 0.0, _failure(exc))
                         continue
                     on_done(spec, record, wall, None)

@@ -38,7 +38,6 @@ from cp_walking.app.campaign.runs import (
 from cp_walking.app.campaign.store import RunStore, open_store
 from cp_walking.app.suite import (
     LAWS,
-    SuiteError,
     add_plan_arguments,
     check_params,
     load_plans,
@@ -193,17 +192,15 @@ def _prepare(args: argparse.Namespace) -> tuple[list[RunSpec], Backend, dict[str
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
-    """CLI handler of ``cp-walking campaign``."""
+    """CLI handler of ``cp-walking campaign``: 0 every run walked, 1 otherwise; a bad input
+    raises a :class:`CampaignError` or :class:`~cp_walking.app.suite.SuiteError` (exit 2 in
+    :func:`cp_walking.app.cli.main`) before any run."""
     def say(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
-    try:
-        specs, backend, settings = _prepare(args)
-        store = open_store(args.store)
-    except (CampaignError, SuiteError) as exc:
-        print(f"cp-walking campaign: {str(exc).replace(chr(10), '; ')}", file=sys.stderr)
-        return 2
+    specs, backend, settings = _prepare(args)
+    store = open_store(args.store)
     s = settings
     say(f"[campaign] {_n(len(s['plans']), 'plan')} x {_n(len(s['laws']), 'law')} x "
         f"{_n(s['n_seeds'], 'seed')} ({s['seeds']})"

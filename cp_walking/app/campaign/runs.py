@@ -335,9 +335,10 @@ def strict_json(v: Any) -> Any:  # noqa: ANN401 - any metrics value
 
 def fall_cause(metrics: Mapping[str, Any] | None, walked: bool,
                error: str | None) -> str | None:
-    """Why a run did not walk: ``raised`` (run_walk raised), the controller's fall-detection
-    criterion (capture_point, tilt, com_drop, no_contact), ``ground_truth`` (a fall only the
-    simulator saw), ``stopped_short`` (no fall, steps missing); None when it walked."""
+    """Why a run did not walk: ``raised`` (run_walk raised a CpWalkingError), the
+    controller's fall-detection criterion (capture_point, tilt, com_drop, no_contact),
+    ``ground_truth`` (a fall only the simulator saw), ``stopped_short`` (no fall, steps
+    missing); None when it walked."""
     if error is not None or metrics is None:
         return "raised"
     if walked:
@@ -373,9 +374,10 @@ def run_record(spec: RunSpec, metrics: Mapping[str, Any] | None,
 
 def execute_run(spec: RunSpec) -> tuple[dict[str, Any], float]:
     """Walk one run; its record (:func:`run_record`) and the wall time [s]. A walk that raises
-    is a record with cause ``raised`` and the message; anything failing outside the walk
-    (the params file cannot be written) raises, and the run is not a result."""
-    from cp_walking.app.runner import run_walk
+    a :class:`CpWalkingError` (an input or a state the stages refuse) is a record with cause
+    ``raised`` and the message; any other exception (a bug, or the params file that cannot
+    be written) propagates, and the run is not a result."""
+    from cp_walking.app.runner import run_walk  # MuJoCo and pinocchio: in the worker only
 
     params_path = materialise(spec.params_text)
     t0 = time.perf_counter()
@@ -384,6 +386,6 @@ def execute_run(spec: RunSpec) -> tuple[dict[str, Any], float]:
                        overrides=spec.overrides(), robot=spec.robot)
         metrics: dict[str, Any] | None = {**res.metrics, "late_liftoffs": res.late_liftoffs}
         error = None
-    except Exception as exc:  # noqa: BLE001 - any failure of a walk is a result, not a crash
+    except CpWalkingError as exc:  # refused by a stage: the run's result, not a crash
         metrics, error = None, f"{type(exc).__name__}: {exc}"
     return run_record(spec, metrics, error), time.perf_counter() - t0
