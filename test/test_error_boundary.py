@@ -103,6 +103,44 @@ def test_an_unwritable_output_file_is_one_line_naming_it(tmp_path: Path,
     assert err[-2].startswith("[suite] 1/1 paper_plan lip: walked")  # it walked, then failed
 
 
+def test_a_bad_bag_is_one_line_naming_it_and_exit_2(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture) -> None:
+    missing = tmp_path / "no_bag"
+    for command, culprit in (("report", f"bag {missing} does not exist"),
+                             ("replay", f"bag {missing} does not exist"),
+                             ("bag-recover", f"bag {missing} does not exist")):
+        code, out, err = _run([command, str(missing)], capsys)
+        assert code == 2 and out == "", (command, out)
+        assert len(err) == 1 and err[0].startswith(f"cp-walking {command}: {culprit}"), err
+    code, out, err = _run(["report", str(missing), "--video", str(tmp_path / "v.mp4"),
+                           "--video-size", "3x"], capsys)
+    assert code == 2 and out == "" and err == [
+        "cp-walking report: --video-size '3x': expected WIDTHxHEIGHT, e.g. 640x480"], err
+
+
+def test_a_bad_terrain_argument_is_one_line_naming_the_kind_and_exit_2(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out_dir = tmp_path / "t"
+    stairs = ["terrain", "stairs", "--rise", "0.1", "--run", "0.3", "--count", "3"]
+    cases = [
+        (["terrain", "stairs", "--rise", "0.2", "--run", "0.3", "--count", "3"],
+         "cp-walking terrain stairs: step 0 field 'z': step height +0.200 m"),
+        ([*stairs, "--robot", "nao"], "cp-walking terrain stairs: unknown robot 'nao'"),
+        (["terrain", "blocks", "--height", "0.02", "--seed", "-3"],  # numpy's ValueError
+         "cp-walking terrain blocks: expected non-negative integer"),
+    ]
+    for argv, culprit in cases:
+        code, out, err = _run([*argv, "--out", str(out_dir)], capsys)
+        assert code == 2 and out == "", (argv, out)
+        assert len(err) == 1 and err[0].startswith(culprit), (argv, err)
+        assert not out_dir.exists()
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    code, out, err = _run([*stairs, "--out", str(blocker / "t")], capsys)
+    assert code == 2 and out == "" and len(err) == 1, err
+    assert err[0].startswith("cp-walking terrain stairs: [Errno") and str(blocker) in err[0]
+
+
 # ---------------------------------------------------------------- a bug propagates
 
 
@@ -130,6 +168,27 @@ def test_a_bug_of_a_command_itself_propagates(monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.setattr(cli, "pushes_from_args", _boom)
     with pytest.raises(RuntimeError, match="boom"):
         cli.main(["simulate"])
+
+
+@pytest.mark.parametrize(("argv", "target"), [
+    (["report", "BAG"], "cp_walking.app.evaluation.bag_report.report"),
+    (["replay", "BAG"], "cp_walking.ros.bags.reader.open_bag"),
+    (["bag-recover", "BAG"], "cp_walking.ros.bags.reader.recover"),
+    (["terrain", "stairs", "--rise", "0.1", "--run", "0.3", "--count", "3", "--out", "OUT"],
+     "cp_walking.core.terrain.generate.stairs"),
+    (["terrain", "blocks", "--height", "0.02", "--seed", "3", "--out", "OUT"],
+     "cp_walking.core.terrain.clearance.check_plan_on_world"),
+    (["bench", "--quick", "--no-graph"], "cp_walking.app.bench.run_bench"),
+], ids=["report", "replay", "bag-recover", "terrain-stairs", "terrain-blocks", "bench"])
+def test_a_bug_in_a_bag_terrain_or_bench_command_propagates(
+        argv: list[str], target: str, tmp_path: Path, capsys: pytest.CaptureFixture,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(target, _boom)
+    argv = [str(tmp_path / a) if a in ("BAG", "OUT") else a for a in argv]
+    with pytest.raises(RuntimeError, match="boom"):
+        cli.main(argv)
+    assert "cp-walking" not in capsys.readouterr().err
+    assert not (tmp_path / "OUT").exists()
 
 
 # ---------------------------------------------------------------- a refused walk is a result

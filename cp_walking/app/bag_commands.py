@@ -10,6 +10,7 @@ import json
 import sys
 from pathlib import Path
 
+from cp_walking.app.errors import blame
 from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.params import DEFAULT_PARAMS_FILE
 
@@ -17,14 +18,11 @@ Subparsers = argparse._SubParsersAction  # the type of ArgumentParser.add_subpar
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
-    """``cp-walking bag-recover BAG``: close a killed/truncated bag in place (0 ok, 2 error)."""
-    from cp_walking.ros.bags.reader import BagError, recover
+    """``cp-walking bag-recover BAG``: close a killed/truncated bag in place (0 ok; a bad bag
+    raises a :class:`CpWalkingError` or an :class:`OSError`: exit 2 in ``cli.main``)."""
+    from cp_walking.ros.bags.reader import recover
 
-    try:
-        info = recover(args.bag)
-    except (BagError, OSError) as exc:
-        print(f"cp-walking bag-recover: {exc}", file=sys.stderr)
-        return 2
+    info = recover(args.bag)
     print(f"{info.folder}: closed, {sum(info.counts.values())} messages on "
           f"{len(info.counts)} topics")
     return 0
@@ -42,25 +40,27 @@ def add_parsers(sub: Subparsers) -> None:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """CLI handler of ``cp-walking replay``: 0 done, 1 rerun deviation above tolerance,
-    2 bad bag / usage, 3 rerun nodes failed, 130 interrupted."""
+    3 rerun nodes failed, 130 interrupted; a bad bag / usage raises a :class:`CpWalkingError`
+    or an :class:`OSError` (exit 2 in ``cli.main``)."""
+    try:
+        return _replay(args)
+    except KeyboardInterrupt:  # Ctrl-C ends a --loop replay (or a rerun): not an error
+        return 130
+
+
+def _replay(args: argparse.Namespace) -> int:
+    """:func:`cmd_replay` but its Ctrl-C."""
     from cp_walking.app.rerun import cmd_rerun
     from cp_walking.ros.bags.reader import open_bag
     from cp_walking.ros.bags.replay import replay
 
-    try:
-        info = open_bag(args.bag)
-        for w in info.warnings:
-            print(f"cp-walking replay: warning: {w}", file=sys.stderr)
-        if args.rerun:
-            return cmd_rerun(info, args)
-        n = replay(info, args.rate, args.topics, args.loop,
-                   args.wait_subscribers,
-                   min_subscribers=args.min_subscribers)
-    except (CpWalkingError, OSError) as exc:
-        print(f"cp-walking replay: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
+    info = open_bag(args.bag)
+    for w in info.warnings:
+        print(f"cp-walking replay: warning: {w}", file=sys.stderr)
+    if args.rerun:
+        return cmd_rerun(info, args)
+    n = replay(info, args.rate, args.topics, args.loop, args.wait_subscribers,
+               min_subscribers=args.min_subscribers)
     print(f"replayed {n} messages from {info.folder}", file=sys.stderr)
     return 0
 
@@ -87,22 +87,19 @@ def add_replay_parser(sub: Subparsers) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    """CLI handler of ``cp-walking report``: 0 walked, 1 fell, 2 bad bag / usage, 3 the bag
-    lacks part of its run (said in the first line; 0 / 1 with ``--allow-incomplete``) or a
-    node stalled and the plan's steps were not all walked (a ``STALLED:`` line)."""
+    """CLI handler of ``cp-walking report``: 0 walked, 1 fell, 3 the bag lacks part of its
+    run (said in the first line; 0 / 1 with ``--allow-incomplete``) or a node stalled and the
+    plan's steps were not all walked (a ``STALLED:`` line); a bad bag / usage or video
+    raises a :class:`CpWalkingError` or an :class:`OSError` (exit 2 in ``cli.main``)."""
     from cp_walking.app.evaluation import video  # first: it picks MuJoCo's GL backend
     from cp_walking.app.evaluation.bag_report import report
     from cp_walking.app.evaluation.metrics import stalled_short
     from cp_walking.app.evaluation.table import print_table
     from cp_walking.core.terrain.world import load_world
 
-    try:
-        video_opts = video.options_from_args(args)
-        world = None if args.world is None else load_world(args.world)
-        metrics, log, run, info = report(args.bag, args.params, args.controller)
-    except (CpWalkingError, OSError) as exc:
-        print(f"cp-walking report: {exc}", file=sys.stderr)
-        return 2
+    video_opts = video.options_from_args(args)
+    world = None if args.world is None else load_world(args.world)
+    metrics, log, run, info = report(args.bag, args.params, args.controller)
     if run.incomplete:
         print(f"INCOMPLETE bag: {run.incomplete}: the report covers {run.n} of "
               f"{run.end} ticks ({metrics['ticks_missing']} missing; messages missing per "
@@ -137,11 +134,8 @@ def cmd_report(args: argparse.Namespace) -> int:
         plot_top_view(log, run.plan, top_out, title=f"{info.folder.name}: top view")
         print(f"plots written to {out}, {zmp_out}, {top_out}")
     if video_opts is not None:
-        try:
+        with blame("video", CpWalkingError, OSError):
             video.render_bag_video(info, run, log, video_opts, world=world)
-        except (CpWalkingError, OSError) as exc:
-            print(f"cp-walking report: video: {exc}", file=sys.stderr)
-            return 2
         print(f"video written to {video_opts.path}")
     if run.incomplete and not args.allow_incomplete:
         return 3

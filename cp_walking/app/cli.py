@@ -18,12 +18,11 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from cp_walking.app.errors import blame
 from cp_walking.app.evaluation.table import print_table
 from cp_walking.app.push_args import add_push_arguments, pushes_from_args
 from cp_walking.core.errors import CpWalkingError, ParameterError, PlanError, RobotModelError
@@ -38,20 +37,6 @@ if TYPE_CHECKING:
 DEFAULT_PLAN = CONFIG_DIR / "paper_plan.yaml"
 #: the ``sim_bridge`` overrides of ``simulate`` (``--world``, ``--plant``); None: none
 SimOverrides = dict[str, dict[str, object]] | None
-
-
-class CommandError(CpWalkingError, ValueError):
-    """An input of a command is unusable; the message names it (exit code 2, :func:`main`)."""
-
-
-@contextmanager
-def blame(culprit: str, *kinds: type[Exception]) -> Iterator[None]:
-    """Re-raise an error of ``kinds`` as a :class:`CommandError` ``culprit: message``
-    (``bad plan P: ...``); other exceptions pass unchanged."""
-    try:
-        yield
-    except kinds as exc:
-        raise CommandError(f"{culprit}: {exc}") from exc
 
 
 # ---------------------------------------------------------------- simulate

@@ -13,13 +13,13 @@ from __future__ import annotations
 import argparse
 import math
 import shlex
-import sys
 from pathlib import Path
 
-from cp_walking.core.errors import PlanError, RobotModelError
+from cp_walking.app.errors import CommandError
+from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.plan.footsteps import FootstepPlan, dump_plan
 from cp_walking.core.terrain import generate
-from cp_walking.core.terrain.world import World, WorldError, dump_world
+from cp_walking.core.terrain.world import World, dump_world
 
 
 def _generate(args: argparse.Namespace) -> tuple[World, FootstepPlan]:
@@ -46,22 +46,25 @@ def _generate(args: argparse.Namespace) -> tuple[World, FootstepPlan]:
 
 
 def cmd_terrain(args: argparse.Namespace) -> int:
+    """CLI handler of ``cp-walking terrain KIND``: 0 written; a plan the robot cannot walk
+    (a :class:`PlanError`, :class:`WorldError` or :class:`RobotModelError`), a refused
+    argument or an unwritable ``--out`` exits 2 in ``cli.main``, as ``cp-walking terrain
+    KIND: message`` (the kind's parser sets ``command``), before anything is written."""
     try:
         world, plan = _generate(args)
-    except (PlanError, WorldError, RobotModelError, ValueError) as exc:
-        print(f"cp-walking terrain {args.kind}: {exc}", file=sys.stderr)
-        return 2
+    except ValueError as exc:
+        # numpy refuses a negative --seed or --height (and math.ceil a NaN --length) with a
+        # plain ValueError, before any check of ours: an argument, not a bug
+        if isinstance(exc, CpWalkingError):
+            raise
+        raise CommandError(str(exc)) from exc
     out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        made = "made by: cp-walking terrain " + " ".join(shlex.quote(a) for a in args.argv)
-        (out / "world.yaml").write_text(dump_world(world, made), encoding="utf-8")
-        (out / "plan.yaml").write_text(f"# {made}\n# walk it: cp-walking simulate --world "
-                                       f"{out / 'world.yaml'} --plan {out / 'plan.yaml'}\n"
-                                       + dump_plan(plan), encoding="utf-8")
-    except OSError as exc:
-        print(f"cp-walking terrain {args.kind}: {exc}", file=sys.stderr)
-        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    made = "made by: cp-walking terrain " + " ".join(shlex.quote(a) for a in args.argv)
+    (out / "world.yaml").write_text(dump_world(world, made), encoding="utf-8")
+    (out / "plan.yaml").write_text(f"# {made}\n# walk it: cp-walking simulate --world "
+                                   f"{out / 'world.yaml'} --plan {out / 'plan.yaml'}\n"
+                                   + dump_plan(plan), encoding="utf-8")
     zs = [s.z for s in plan.steps]
     print(f"{out / 'world.yaml'}: {len(world.boxes())} boxes")
     print(f"{out / 'plan.yaml'}: {len(plan.steps)} steps of {plan.steps[0].duration:g} s, "
@@ -94,8 +97,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
     for k in (st, sl):
         k.add_argument("--down", action="store_true", help="start on top and walk down")
-    for k in (st, sl, bl):
+    for kind, k in (("stairs", st), ("slope", sl), ("blocks", bl)):
         k.add_argument("--out", required=True, metavar="DIR", help="write DIR/world.yaml and "
                        "DIR/plan.yaml")
         add_robot_argument(k)
-        k.set_defaults(func=cmd_terrain)
+        # command: cli.main's error line names the kind, ``cp-walking terrain stairs: ...``
+        k.set_defaults(func=cmd_terrain, command=f"terrain {kind}")
