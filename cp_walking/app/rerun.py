@@ -19,12 +19,23 @@ import os
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from cp_walking.app.launch.graph import executable
+from cp_walking.app.launch.processes import (
+    ProcessGroup,
+    namespace_remaps,
+    node_command,
+    ros_env,
+)
 from cp_walking.core.errors import ParameterError
+from cp_walking.core.params import DEFAULT_PARAMS_FILE
 from cp_walking.ros import messages as m
 from cp_walking.ros.bags.live_sets import LiveSet, live_sets
 from cp_walking.ros.bags.reader import (
@@ -39,6 +50,7 @@ from cp_walking.ros.bags.reader import (
 from cp_walking.ros.bags.topics import msg_class
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.names import PLAN_REVISION_PUBLISHER, PUBLISHER
+from cp_walking.ros.ros_common import GRAPH_QOS, REVISIONS_QOS, SENSOR_QOS, LeanLoop, LoopNode
 
 #: rerunnable nodes: (inputs, outputs); the plan is an input of all of them
 NODE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -121,26 +133,48 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
           startup_timeout: float = 60.0) -> RerunResult:
     """Run the comparison (see the module doc); BagError on a bag without the needed topics,
     RuntimeError if a node dies or does not answer a tick within ``tick_timeout`` s."""
-    import rclpy
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    from cp_walking.app.launch.graph import executable
-    from cp_walking.app.launch.processes import (
-        ProcessGroup,
-        namespace_remaps,
-        node_command,
-        ros_env,
-    )
-    from cp_walking.core.params import DEFAULT_PARAMS_FILE
-    from cp_walking.ros.ros_common import (
-        GRAPH_QOS,
-        REVISIONS_QOS,
-        SENSOR_QOS,
-        LeanLoop,
-        LoopNode,
-    )
-
     ns = graph_namespace(info)  # the recorded graph's namespace: rerun there
+    rec = _read_recording(info, nodes, ns)
+    tmp = Path(tempfile.mkdtemp(prefix="cp_walking_rerun_"))
+    params = _params_file(info, params_file, tmp)
+    domain_id = domain_id if domain_id is not None else 1 + (os.getpid() + 37) % 100
+    env = ros_env(domain_id)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    feeder = _Feeder(info, rec, nodes, ns, domain_id)
+    try:
+        with ProcessGroup(env=env) as group:
+            _start_nodes(group, nodes, params, info.run_info.get("controller"), ns)
+            feeder.connect(group, startup_timeout)
+            for k in rec.ticks:
+                feeder.feed(k, group, tick_timeout)
+    finally:
+        feeder.close()
+    return RerunResult(nodes, len(rec.ticks), _deviations(rec, feeder.got))
+
+
+@dataclass
+class _Recording:
+    """What a rerun replays and compares, read from the bag: the node set's inputs and
+    outputs (fully qualified; ``rel_inputs`` relative), the plan's topic and first message,
+    the inputs and the plan revisions by tick, the recorded outputs by topic and tick, the
+    live sets of the rerun nodes by the tick they acted from, and the ticks to feed (those
+    with every input)."""
+
+    inputs: list[str]
+    outputs: list[str]
+    rel_inputs: list[str]
+    plan_topic: str
+    plan_raw: RawMessage
+    feed: dict[int, list[RawMessage]]
+    revisions: dict[int, list[RawMessage]]
+    recorded: dict[str, dict[int, np.ndarray]]
+    live: dict[int, list[LiveSet]]
+    ticks: list[int]
+
+
+def _read_recording(info: BagInfo, nodes: list[str], ns: str) -> _Recording:
+    """The recording of the node set ``nodes`` in the graph of namespace ``ns``; BagError if
+    the bag lacks a topic or holds a message without a tick."""
     rel_inputs, rel_outputs = io_of(nodes)
     inputs, outputs = ([m.resolve(t, ns) for t in ts] for ts in (rel_inputs, rel_outputs))
     plan_topic = m.resolve(m.FOOTSTEP_PLAN, ns)
@@ -149,7 +183,6 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
     if missing:
         raise BagError(f"{info.folder}: rerun of {nodes} needs topics {missing}, not in the bag")
     check_types(info, need)
-    # recorded messages by tick
     feed: dict[int, list[RawMessage]] = {}
     recorded: dict[str, dict[int, np.ndarray]] = {t: {} for t in outputs}
     plan_raw = None
@@ -174,93 +207,131 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
         if raw.topic in inputs:
             feed.setdefault(k, []).append(raw)
     assert plan_raw is not None
-    # the recorded live sets of the rerun nodes, by the tick they acted from
+    ticks = sorted(k for k, msgs in feed.items() if {r.topic for r in msgs} >= set(inputs))
+    return _Recording(inputs, outputs, rel_inputs, plan_topic, plan_raw, feed, revisions,
+                      recorded, _live_sets_by_tick(info, nodes, ns), ticks)
+
+
+def _live_sets_by_tick(info: BagInfo, nodes: list[str], ns: str) -> dict[int, list[LiveSet]]:
+    """The recorded live sets of the rerun nodes, by the tick they acted from."""
     fqns = {m.resolve(n, ns) for n in nodes}
     live: dict[int, list[LiveSet]] = {}
     for ls in live_sets(info):
         if ls.node in fqns:
             live.setdefault(ls.tick, []).append(ls)
-    ticks = sorted(k for k, msgs in feed.items() if {r.topic for r in msgs} >= set(inputs))
-    tmp = Path(tempfile.mkdtemp(prefix="cp_walking_rerun_"))
-    if params_file is None:
-        if "params" in info.run_info:
-            params_file = tmp / "params.yaml"
-            Path(params_file).write_text(info.run_info["params"])
-        else:
-            params_file = DEFAULT_PARAMS_FILE
-    controller = info.run_info.get("controller")
-    domain_id = domain_id if domain_id is not None else 1 + (os.getpid() + 37) % 100
-    env = ros_env(domain_id)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    node = LoopNode("cp_walking_rerun", context=ctx)
-    sensors = {m.resolve(t, ns) for t in NODE_IO["state_estimator"][0]}
-    qos_in = {t: SENSOR_QOS if t in sensors else GRAPH_QOS for t in inputs}
-    pubs = {t: node.create_publisher(msg_class(info.topics[t]), t, qos_in[t]) for t in inputs}
-    # the plan from nodes named as the graph's publishers of it: the rerun nodes' origin
-    # checks take revision 0 only from the footstep planner, revisions > 0 only from the CP
-    # controller (rerun here when it is not one of the rerun nodes)
-    planner = LoopNode(PUBLISHER[m.FOOTSTEP_PLAN], context=ctx, namespace=ns)
-    adjuster = LoopNode(PLAN_REVISION_PUBLISHER, context=ctx, namespace=ns) \
-        if "cp_controller" not in nodes else None
-    plan_type = msg_class(info.topics[plan_topic])
-    plan_pub = planner.create_publisher(plan_type, plan_topic, REVISIONS_QOS)
-    revision_pub = adjuster.create_publisher(plan_type, plan_topic, REVISIONS_QOS) \
-        if adjuster is not None else None
-    got: dict[str, dict[int, np.ndarray]] = {t: {} for t in outputs}
-    sub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+    return live
 
-    def receiver(topic: str):  # noqa: ANN202
+
+def _params_file(info: BagInfo, params_file: str | Path | None, tmp: Path) -> str | Path:
+    """The rerun nodes' parameters: ``params_file``, else those the bag stores (written to
+    ``tmp``), else the default file."""
+    if params_file is not None:
+        return params_file
+    if "params" in info.run_info:
+        path = tmp / "params.yaml"
+        path.write_text(info.run_info["params"])
+        return path
+    return DEFAULT_PARAMS_FILE
+
+
+def _start_nodes(group: ProcessGroup, nodes: list[str], params_file: str | Path,
+                 controller: str | None, ns: str) -> None:
+    """Fresh instances of ``nodes`` under ``ns`` on sim time, with the recorded CP law."""
+    for name in nodes:
+        over = {"use_sim_time": "true"}
+        if controller and name in ("cp_controller", "zmp_admittance_controller"):
+            over["controller"] = controller
+        group.start(name, node_command(executable(name), params_file, over,
+                                       remaps=namespace_remaps(ns)))
+
+
+class _Feeder:
+    """The rerun's rclpy side: publishes the recorded plan, inputs and plan revisions,
+    collects the rerun nodes' outputs by topic and tick (:attr:`got`)."""
+
+    def __init__(self, info: BagInfo, rec: _Recording, nodes: list[str], ns: str,
+                 domain_id: int) -> None:
+        self.rec = rec
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.node = LoopNode("cp_walking_rerun", context=self.ctx)
+        sensors = {m.resolve(t, ns) for t in NODE_IO["state_estimator"][0]}
+        self.pubs = {t: self.node.create_publisher(msg_class(info.topics[t]), t,
+                                                   SENSOR_QOS if t in sensors else GRAPH_QOS)
+                     for t in rec.inputs}
+        # the plan from nodes named as the graph's publishers of it: the rerun nodes' origin
+        # checks take revision 0 only from the footstep planner, revisions > 0 only from the CP
+        # controller (rerun here when it is not one of the rerun nodes)
+        self.planner = LoopNode(PUBLISHER[m.FOOTSTEP_PLAN], context=self.ctx, namespace=ns)
+        self.adjuster = LoopNode(PLAN_REVISION_PUBLISHER, context=self.ctx, namespace=ns) \
+            if "cp_controller" not in nodes else None
+        plan_type = msg_class(info.topics[rec.plan_topic])
+        self.plan_pub = self.planner.create_publisher(plan_type, rec.plan_topic, REVISIONS_QOS)
+        self.revision_pub = self.adjuster.create_publisher(
+            plan_type, rec.plan_topic, REVISIONS_QOS) if self.adjuster is not None else None
+        self.got: dict[str, dict[int, np.ndarray]] = {t: {} for t in rec.outputs}
+        sub_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+        self.subs = {t: self.node.create_subscription(msg_class(info.topics[t]), t,
+                                                      self._receiver(t), sub_qos)
+                     for t in rec.outputs}
+        self.lean = LeanLoop(self.node, timeout_sec=0.05)
+        self.consumers = {m.resolve(t, ns): sum(t in NODE_IO[n][0] for n in nodes)
+                          for t in rec.rel_inputs}
+
+    def _receiver(self, topic: str) -> Callable[[object], None]:
+        """The callback keeping the first output of each tick on ``topic``."""
         def cb(msg: object) -> None:
-            got[topic].setdefault(tick_of(topic, msg), _values(msg))
+            self.got[topic].setdefault(tick_of(topic, msg), _values(msg))
         return cb
 
-    subs = {t: node.create_subscription(msg_class(info.topics[t]), t, receiver(t), sub_qos)
-            for t in outputs}
-    lean = LeanLoop(node, timeout_sec=0.05)
-    consumers = {m.resolve(t, ns): sum(t in NODE_IO[n][0] for n in nodes) for t in rel_inputs}
-    result = RerunResult(nodes, len(ticks))
-    try:
-        with ProcessGroup(env=env) as group:
-            for name in nodes:
-                over = {"use_sim_time": "true"}
-                if controller and name in ("cp_controller", "zmp_admittance_controller"):
-                    over["controller"] = controller
-                group.start(name, node_command(executable(name), params_file, over,
-                                               remaps=namespace_remaps(ns)))
-            plan_pub.publish(plan_raw.data)
-            end = time.monotonic() + startup_timeout
-            while not (all(p.get_subscription_count() >= consumers[t] for t, p in pubs.items())
-                       and all(s.get_publisher_count() >= 1 for s in subs.values())):
-                _check(group, end, "the rerun nodes did not connect")
-                time.sleep(0.02)
-            for k in ticks:
-                # the live sets recorded from this tick (or a tick not fed) on, before its input
-                for at in sorted(at for at in live if at <= k):
-                    for ls in live.pop(at):
-                        set_live(ctx, ls.node, ls.values, tick_timeout)
-                for raw in feed[k]:
-                    pubs[raw.topic].publish(raw.data)
-                for raw in revisions.get(k, ()):
-                    assert revision_pub is not None  # revisions are fed without cp_controller
-                    revision_pub.publish(raw.data)
-                deadline = time.monotonic() + tick_timeout
-                while not all(k in got[t] for t in outputs):
-                    lean.spin_once()
-                    _check(group, deadline, f"no output for tick {k} within {tick_timeout} s "
-                           f"(have {[t for t in outputs if k in got[t]]})")
-    finally:
-        for n in (node, planner, adjuster):
+    def connect(self, group: ProcessGroup, timeout: float) -> None:
+        """Publish the plan, then wait until every input has its consumers and every output
+        a publisher (RuntimeError after ``timeout`` s or if a node died)."""
+        self.plan_pub.publish(self.rec.plan_raw.data)
+        end = time.monotonic() + timeout
+        while not (all(p.get_subscription_count() >= self.consumers[t]
+                       for t, p in self.pubs.items())
+                   and all(s.get_publisher_count() >= 1 for s in self.subs.values())):
+            _check(group, end, "the rerun nodes did not connect")
+            time.sleep(0.02)
+
+    def feed(self, k: int, group: ProcessGroup, tick_timeout: float) -> None:
+        """Tick ``k``: the live sets recorded from it (or a tick not fed) on, its inputs and
+        plan revisions; then wait for every output of the tick."""
+        rec = self.rec
+        for at in sorted(at for at in rec.live if at <= k):
+            for ls in rec.live.pop(at):
+                set_live(self.ctx, ls.node, ls.values, tick_timeout)
+        for raw in rec.feed[k]:
+            self.pubs[raw.topic].publish(raw.data)
+        for raw in rec.revisions.get(k, ()):
+            assert self.revision_pub is not None  # revisions are fed without cp_controller
+            self.revision_pub.publish(raw.data)
+        deadline = time.monotonic() + tick_timeout
+        while not all(k in self.got[t] for t in rec.outputs):
+            self.lean.spin_once()
+            _check(group, deadline, f"no output for tick {k} within {tick_timeout} s "
+                   f"(have {[t for t in rec.outputs if k in self.got[t]]})")
+
+    def close(self) -> None:
+        """Destroy the nodes and shut the context down."""
+        for n in (self.node, self.planner, self.adjuster):
             if n is not None:
                 n.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-    for t in outputs:
+        rclpy.try_shutdown(context=self.ctx)
+
+
+def _deviations(rec: _Recording, got: dict[str, dict[int, np.ndarray]]
+                ) -> dict[str, TopicDeviation]:
+    """Per output topic: the rerun's outputs against the recorded ones."""
+    fed = set(rec.ticks)
+    out = {}
+    for t in rec.outputs:
         dev = TopicDeviation(t)
         for k, a in got[t].items():
-            ref = recorded[t].get(k)
+            ref = rec.recorded[t].get(k)
             if ref is None:
                 dev.extra += 1
                 continue
@@ -268,9 +339,9 @@ def rerun(info: BagInfo, nodes: list[str], params_file: str | Path | None = None
             dev.compared += 1
             if d > dev.max_dev or dev.worst_tick is None:
                 dev.max_dev, dev.worst_tick = d, k
-        dev.missing = sum(1 for k in recorded[t] if k not in got[t] and k in set(ticks))
-        result.topics[t] = dev
-    return result
+        dev.missing = sum(1 for k in rec.recorded[t] if k not in got[t] and k in fed)
+        out[t] = dev
+    return out
 
 
 def set_live(ctx: object, node: str, values: dict[str, object], timeout: float) -> None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from cp_walking.app.end_of_run import fall_hold_ticks, run_last_tick
 from cp_walking.app.evaluation.metrics import (
     FALL_HOLD_S,
     WalkLog,
@@ -114,7 +115,8 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     validated as the nodes validate them (:func:`build_stages`). ``robot``: a robot name or
     YAML path (:mod:`cp_walking.description.robot`; None: the parameters', the biped).
     The walk ends at the ground truth's fall or ``fall_hold`` [s] after the controller detected
-    one (the safe posture runs meanwhile), as ``cp-walking launch`` ends it.
+    one (the safe posture runs meanwhile), as ``cp-walking launch`` ends it
+    (:func:`~cp_walking.app.end_of_run.run_last_tick`).
     Returns the log and metrics."""
     from sim_bridge.command_extrapolation import CommandHistory
     from sim_bridge.config import SIM_BRIDGE_PARAMS  # only needed here
@@ -148,7 +150,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     fallen = False
     gt_tick: int | None = None  # first tick the ground truth says fallen
     detected: int | None = None  # tick of the controller's fall detection
-    hold = int(round(fall_hold / dt))
+    hold = fall_hold_ticks(dt, fall_hold)
     period = control_period(stages.estimator.config.control_rate)
     # the joint interface between control updates: as the sim bridge's (extrapolation only
     # when the control runs slower than the physics)
@@ -171,10 +173,9 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
             fallen = True
             log.data["fallen"][log.n - 1] = 1.0
         if fallen:
-            gt_tick = tick
-            break  # the walk is over; the metrics report the fall
-        if detected is not None and tick >= detected + hold:
-            break  # the controller detected a fall and held its safe posture
+            gt_tick = tick  # the metrics report the fall
+        if tick >= run_last_tick(n_ticks, gt_tick, detected, hold):
+            break  # the walk is over, by the launcher's rule too (end_of_run)
         schedule.apply(sim, tick)
         sim.step(commands.setpoint(tick))
     metrics = walk_metrics(log, stages.cp.config.controller, len(plan.steps))

@@ -37,6 +37,20 @@ def ros_env(domain_id: int, base: Mapping[str, str] | None = None,
     return env
 
 
+def ros_arg(value: object) -> str:
+    """A typed parameter value as the VALUE of ``-p NAME:=VALUE`` (rcl reads it as YAML): a
+    string as it is, a bool as true / false, a list of strings as ``['a','b']``, a number
+    by ``repr``."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(f"'{v}'" if isinstance(v, str) else ros_arg(v)
+                              for v in value) + "]"
+    return repr(value)
+
+
 def node_command(exe: str | Sequence[str], params_file: str | Path | Sequence[str | Path] | None
                  = None, overrides: Mapping[str, str] | None = None,
                  remaps: Mapping[str, str] | None = None) -> list[str]:

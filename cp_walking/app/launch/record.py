@@ -28,6 +28,7 @@ from cp_walking.app.launch.processes import (
     find_executable,
     namespace_remaps,
     node_command,
+    ros_arg,
 )
 from cp_walking.ros.bags.topics import graph_topics
 from cp_walking.ros.bags.writer import BagExistsError
@@ -81,8 +82,8 @@ class LaunchRecording:
         """The recorder node's parameters (``-p`` values) for this recording."""
         info_file = self.tmp / "run_info.json"
         info_file.write_text(json.dumps(self.run_info))
-        return {"output": str(self.bag_dir), "overwrite": str(self.overwrite).lower(),
-                "topics": "[" + ",".join(f"'{t}'" for t in self.topics) + "]",
+        return {"output": str(self.bag_dir), "overwrite": ros_arg(self.overwrite),
+                "topics": ros_arg(list(self.topics)),
                 "stats_file": str(self.stats_file),
                 "progress_file": str(self.tmp / "recorder_progress.json"),
                 "run_info": f"file:{info_file}"}

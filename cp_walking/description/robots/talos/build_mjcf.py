@@ -725,34 +725,57 @@ def check_report(path: Path, urdf_path: Path, seconds: float = 3.0) -> list[Chec
     is the one this builder was checked against, MuJoCo and pinocchio load the MJCF, agree with
     each other and with pinocchio's model of the URDF, its soles and legs, its nominal posture,
     standing ``seconds`` on it, and that the builder reproduces it."""
-    out: list[Check] = []
-    sha256 = hashlib.sha256(urdf_path.read_bytes()).hexdigest()
-    out.append(Check("source", sha256 == URDF_SHA256,
-                     f"{urdf_path}, sha256 {sha256[:16]}...: "
-                     + ("the known URDF" if sha256 == URDF_SHA256
-                        else f"NOT the known URDF ({URDF_SHA256[:16]}...)")))
+    source = _check_source(urdf_path)
     m = mujoco.MjModel.from_xml_path(str(path))
+    model = pin.buildModelFromMJCF(str(path))
+    qs = random_configurations(model, 20)
+    return [source, _check_mujoco_loads(m), _check_pinocchio_loads(m, model, urdf_path),
+            _check_pinocchio_mujoco(m, model, qs), _check_urdf(model, urdf_path, qs),
+            _check_soles(m), _check_leg_layout(model), _check_nominal_posture(m, model),
+            _check_stands(m, seconds), _check_deterministic(path, urdf_path)]
+
+
+def _check_source(urdf_path: Path) -> Check:
+    """The URDF is the one this builder was checked against (its sha256)."""
+    sha256 = hashlib.sha256(urdf_path.read_bytes()).hexdigest()
+    return Check("source", sha256 == URDF_SHA256,
+                 f"{urdf_path}, sha256 {sha256[:16]}...: "
+                 + ("the known URDF" if sha256 == URDF_SHA256
+                    else f"NOT the known URDF ({URDF_SHA256[:16]}...)"))
+
+
+def _check_mujoco_loads(m: mujoco.MjModel) -> Check:
+    """MuJoCo's model: the 12 leg joints and their servos in robot.yaml's order, the floor."""
     names = leg_joints()
     mj_names = [m.joint(j).name for j in range(1, m.njnt)]
-    out.append(Check("MuJoCo loads", m.nq == 19 and m.nu == 12 and mj_names == names
-                     and [m.actuator(i).name for i in range(m.nu)] == names
-                     and m.geom(0).name == "floor",
-                     f"nq {m.nq}, nu {m.nu}, {m.nbody - 1} bodies, {m.ngeom} geoms, "
-                     f"{m.nsensor} sensors; the 12 leg joints (and their servos) in "
-                     f"robot.yaml's order: {mj_names == names}"))
-    model = pin.buildModelFromMJCF(str(path))
-    data = model.createData()
+    return Check("MuJoCo loads", m.nq == 19 and m.nu == 12 and mj_names == names
+                 and [m.actuator(i).name for i in range(m.nu)] == names
+                 and m.geom(0).name == "floor",
+                 f"nq {m.nq}, nu {m.nu}, {m.nbody - 1} bodies, {m.ngeom} geoms, "
+                 f"{m.nsensor} sensors; the 12 leg joints (and their servos) in "
+                 f"robot.yaml's order: {mj_names == names}")
+
+
+def _check_pinocchio_loads(m: mujoco.MjModel, model: pin.Model, urdf_path: Path) -> Check:
+    """Pinocchio's model of the MJCF: the leg joints, the mass of MuJoCo's and the URDF's."""
     urdf_mass = sum(link.mass for link in read_urdf(urdf_path)[0].values())
     mass = pin.computeTotalMass(model)
     mj_mass = float(m.body_subtreemass[1])
-    out.append(Check("pinocchio loads", model.nq == 19 and tuple(model.names[2:]) == tuple(names)
-                     and abs(mass - mj_mass) < 1e-9 and abs(mass - urdf_mass) < 1e-9,
-                     f"nq {model.nq}, mass {mass:.6f} kg = MuJoCo's {mj_mass:.6f} "
-                     f"= the URDF's {urdf_mass:.6f}"))
+    return Check("pinocchio loads", model.nq == 19
+                 and tuple(model.names[2:]) == tuple(leg_joints())
+                 and abs(mass - mj_mass) < 1e-9 and abs(mass - urdf_mass) < 1e-9,
+                 f"nq {model.nq}, mass {mass:.6f} kg = MuJoCo's {mj_mass:.6f} "
+                 f"= the URDF's {urdf_mass:.6f}")
+
+
+def _check_pinocchio_mujoco(m: mujoco.MjModel, model: pin.Model,
+                            qs: list[NDArray[np.float64]]) -> Check:
+    """Pinocchio and MuJoCo agree in the configurations ``qs``: CoM, sole / F/T / IMU sites,
+    the leg joints' inertia matrix."""
     d = mujoco.MjData(m)
+    data = model.createData()
     sites = [foot_names(s)[f] for s in SIDES for f in ("sole_site", "ft_site")] + [IMU["site"]]
     com_err = frame_err = inertia_err = 0.0
-    qs = random_configurations(model, 20)
     for q in qs:
         d.qpos[0:3], d.qpos[3:7], d.qpos[7:] = q[0:3], q[[6, 3, 4, 5]], q[7:]
         mujoco.mj_forward(m, d)
@@ -771,16 +794,21 @@ def check_report(path: Path, urdf_path: Path, seconds: float = 3.0) -> list[Chec
         pin.crba(model, data, q)
         inertia_err = max(inertia_err, float(np.max(np.abs(full[6:, 6:]
                                                            - _sym(data.M)[6:, 6:]))))
-    out.append(Check("pinocchio = MuJoCo", max(com_err, frame_err, inertia_err) < 1e-9,
-                     f"{len(qs)} random configurations: CoM {com_err:.0e} m, sole/F/T/IMU "
-                     f"sites {frame_err:.0e}, leg joint inertia matrix {inertia_err:.0e}"))
+    return Check("pinocchio = MuJoCo", max(com_err, frame_err, inertia_err) < 1e-9,
+                 f"{len(qs)} random configurations: CoM {com_err:.0e} m, sole/F/T/IMU "
+                 f"sites {frame_err:.0e}, leg joint inertia matrix {inertia_err:.0e}")
+
+
+def _check_urdf(model: pin.Model, urdf_path: Path, qs: list[NDArray[np.float64]]) -> Check:
+    """The MJCF (without armature) agrees with pinocchio's model of the URDF, the same joints
+    locked, in the configurations ``qs``: CoM, soles, leg joint and centroidal inertia."""
     ref = urdf_reference(urdf_path)
     ref_data = ref.createData()
     offset = urdf_origin(urdf_path)
     bare = model.copy()
     bare.armature[:] = 0.0  # the URDF has none
     bare_data = bare.createData()
-    legs = [ref.joints[ref.getJointId(n)].idx_v for n in names]
+    legs = [ref.joints[ref.getJointId(n)].idx_v for n in leg_joints()]
     u_com = u_sole = u_inertia = u_centroidal = 0.0
     for q in qs:
         qu = urdf_configuration(ref, q, offset)
@@ -801,19 +829,33 @@ def check_report(path: Path, urdf_path: Path, seconds: float = 3.0) -> list[Chec
         pin.ccrba(bare, bare_data, q, np.zeros(bare.nv))
         u_centroidal = max(u_centroidal, float(np.max(np.abs(ref_data.Ig.inertia
                                                              - bare_data.Ig.inertia))))
-    out.append(Check("MJCF = URDF", max(u_com, u_sole, u_inertia, u_centroidal) < 1e-9,
-                     f"pinocchio's URDF model, the same joints locked, same configurations: "
-                     f"CoM {u_com:.0e} m, soles {u_sole:.0e}, leg joint inertia matrix "
-                     f"{u_inertia:.0e}, centroidal inertia {u_centroidal:.0e}"))
+    return Check("MJCF = URDF", max(u_com, u_sole, u_inertia, u_centroidal) < 1e-9,
+                 f"pinocchio's URDF model, the same joints locked, same configurations: "
+                 f"CoM {u_com:.0e} m, soles {u_sole:.0e}, leg joint inertia matrix "
+                 f"{u_inertia:.0e}, centroidal inertia {u_centroidal:.0e}")
+
+
+def _check_soles(m: mujoco.MjModel) -> Check:
+    """The sole boxes, the F/T sensor's height above the sole bottom, the mass below it."""
     foot = foot_geometry(m)
-    out.append(Check("soles", foot == (2 * SOLE_HALF[0], 2 * SOLE_HALF[1], SENSOR_HEIGHT, 0.01),
-                     f"{foot[0]:g} x {foot[1]:g} m box, F/T sensor {foot[2]:g} m above the "
-                     f"sole bottom, {foot[3]:g} kg below it"))
+    return Check("soles", foot == (2 * SOLE_HALF[0], 2 * SOLE_HALF[1], SENSOR_HEIGHT, 0.01),
+                 f"{foot[0]:g} x {foot[1]:g} m box, F/T sensor {foot[2]:g} m above the "
+                 f"sole bottom, {foot[3]:g} kg below it")
+
+
+def _check_leg_layout(model: pin.Model) -> Check:
+    """The legs' layout is the classic one (the closed-form IK applies)."""
     layout = leg_layout(model)
-    out.append(Check("leg layout", layout is not None,
-                     "classic (closed-form IK applies): "
-                     + ", ".join(f"{k} {v}" for k, v in layout.items()) if layout
-                     else "not the classic layout: the damped least-squares IK serves"))
+    return Check("leg layout", layout is not None,
+                 "classic (closed-form IK applies): "
+                 + ", ".join(f"{k} {v}" for k, v in layout.items()) if layout
+                 else "not the classic layout: the damped least-squares IK serves")
+
+
+def _check_nominal_posture(m: mujoco.MjModel, model: pin.Model) -> Check:
+    """The nominal keyframe: the CoM at ``nominal_com_height`` (MuJoCo's and pinocchio's),
+    above the soles' middle, the soles flat on the floor."""
+    d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, _id(m, mujoco.mjtObj.mjOBJ_KEY, "nominal"))
     mujoco.mj_forward(m, d)
     h = float(m.numeric("nominal_com_height").data[0])
@@ -822,24 +864,31 @@ def check_report(path: Path, urdf_path: Path, seconds: float = 3.0) -> list[Chec
     sole_z = max(abs(float(d.site_xpos[_id(m, mujoco.mjtObj.mjOBJ_SITE,
                                            foot_names(s)["sole_site"])][2])) for s in SIDES)
     q_pin = np.concatenate([d.qpos[0:3], d.qpos[[4, 5, 6, 3]], d.qpos[7:]])
-    pin_h = float(pin.centerOfMass(model, data, q_pin)[2])
-    out.append(Check("nominal posture", abs(com[2] - h) < 2e-6 and abs(pin_h - h) < 2e-6
-                     and abs(com[0]) < 1e-5 and sole_z < 1e-6,
-                     f"knees {d.qpos[10]:.4f} rad, soles flat at y = +-{left_sole[1]:g}, "
-                     f"base z {d.qpos[2]:.4f} m, CoM ({com[0]:.4f}, {com[1]:.4f}, "
-                     f"{com[2]:.6f}) m: nominal_com_height {h:g} m"))
+    pin_h = float(pin.centerOfMass(model, model.createData(), q_pin)[2])
+    return Check("nominal posture", abs(com[2] - h) < 2e-6 and abs(pin_h - h) < 2e-6
+                 and abs(com[0]) < 1e-5 and sole_z < 1e-6,
+                 f"knees {d.qpos[10]:.4f} rad, soles flat at y = +-{left_sole[1]:g}, "
+                 f"base z {d.qpos[2]:.4f} m, CoM ({com[0]:.4f}, {com[1]:.4f}, "
+                 f"{com[2]:.6f}) m: nominal_com_height {h:g} m")
+
+
+def _check_stands(m: mujoco.MjModel, seconds: float) -> Check:
+    """Standing ``seconds`` in the nominal posture: no drift, the weight on the soles alone."""
     st = stand(m, seconds)
     touch = "a non-sole geom touched" if st["other_contact"] else "only the soles touch"
-    out.append(Check(f"stands {seconds:g} s", st["drift"] < 1e-3 and abs(st["fz_ratio"] - 1) < 0.01
-                     and not st["other_contact"],
-                     f"base moves {st['drift'] * 1e3:.3f} mm, F/T + soles = "
-                     f"{st['fz_ratio']:.5f} x weight, joint error {st['error'] * 1e3:.3f} mrad, "
-                     f"knee {st['knee_tau']:.1f} Nm, max |tau|/limit {st['tau_ratio']:.2f}, "
-                     f"{touch}"))
+    return Check(f"stands {seconds:g} s", st["drift"] < 1e-3 and abs(st["fz_ratio"] - 1) < 0.01
+                 and not st["other_contact"],
+                 f"base moves {st['drift'] * 1e3:.3f} mm, F/T + soles = "
+                 f"{st['fz_ratio']:.5f} x weight, joint error {st['error'] * 1e3:.3f} mrad, "
+                 f"knee {st['knee_tau']:.1f} Nm, max |tau|/limit {st['tau_ratio']:.2f}, "
+                 f"{touch}")
+
+
+def _check_deterministic(path: Path, urdf_path: Path) -> Check:
+    """Re-running the builder reproduces the file."""
     same = build_mjcf(urdf_path) == path.read_text(encoding="utf-8")
-    out.append(Check("deterministic", same, f"re-running the builder reproduces {path.name}"
-                     if same else f"the builder's output differs from {path}: delete it"))
-    return out
+    return Check("deterministic", same, f"re-running the builder reproduces {path.name}"
+                 if same else f"the builder's output differs from {path}: delete it")
 
 
 # --- the URDF of the installed package, the cache ----------------------------------------------
