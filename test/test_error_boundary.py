@@ -126,8 +126,6 @@ def test_a_bad_terrain_argument_is_one_line_naming_the_kind_and_exit_2(
         (["terrain", "stairs", "--rise", "0.2", "--run", "0.3", "--count", "3"],
          "cp-walking terrain stairs: step 0 field 'z': step height +0.200 m"),
         ([*stairs, "--robot", "nao"], "cp-walking terrain stairs: unknown robot 'nao'"),
-        (["terrain", "blocks", "--height", "0.02", "--seed", "-3"],  # numpy's ValueError
-         "cp-walking terrain blocks: expected non-negative integer"),
     ]
     for argv, culprit in cases:
         code, out, err = _run([*argv, "--out", str(out_dir)], capsys)
@@ -139,6 +137,28 @@ def test_a_bad_terrain_argument_is_one_line_naming_the_kind_and_exit_2(
     code, out, err = _run([*stairs, "--out", str(blocker / "t")], capsys)
     assert code == 2 and out == "" and len(err) == 1, err
     assert err[0].startswith("cp-walking terrain stairs: [Errno") and str(blocker) in err[0]
+
+
+@pytest.mark.parametrize("argv, argument", [
+    (["blocks", "--height", "0.02", "--seed", "-3"], "--seed: '-3' is not a finite number >= 0"),
+    (["blocks", "--height", "-0.02", "--seed", "1"], "--height: '-0.02' is not a finite number"),
+    (["blocks", "--height", "0.02", "--seed", "1", "--size", "0"], "--size: '0' is not"),
+    (["blocks", "--height", "0.02", "--seed", "1", "--length", "0"], "--length: '0' is not"),
+    (["slope", "--angle", "3", "--length", "1", "--step-length", "0"], "--step-length: '0'"),
+    (["slope", "--angle", "nan", "--length", "1"], "--angle: 'nan' is not a finite number"),
+    (["stairs", "--rise", "0.1", "--run", "0.3", "--count", "0"], "--count: '0' is not"),
+    (["stairs", "--rise", "inf", "--run", "0.3", "--count", "2"], "--rise: 'inf' is not"),
+])
+def test_a_terrain_argument_out_of_its_range_exits_2_naming_it(
+        argv: list[str], argument: str, tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Refused by argparse before anything runs (a zero step length or block size once ended
+    in a ZeroDivisionError, a negative seed in numpy's ValueError)."""
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["terrain", *argv, "--out", str(tmp_path / "t")])
+    err = capsys.readouterr().err.splitlines()
+    assert exc.value.code == 2 and f"error: argument {argument}" in err[-1], err
+    assert err[-1].startswith(f"cp-walking terrain {argv[0]}: error:"), err
+    assert not (tmp_path / "t").exists()
 
 
 # ---------------------------------------------------------------- a bug propagates

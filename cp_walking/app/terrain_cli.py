@@ -13,13 +13,33 @@ from __future__ import annotations
 import argparse
 import math
 import shlex
+from collections.abc import Callable
 from pathlib import Path
 
-from cp_walking.app.errors import CommandError
-from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.plan.footsteps import FootstepPlan, dump_plan
 from cp_walking.core.terrain import generate
 from cp_walking.core.terrain.world import World, dump_world
+
+
+def _number(kind: type, low: float | None = None, strict: bool = False
+            ) -> Callable[[str], float]:
+    """An argparse type: a finite number of ``kind`` (float or int), at least ``low`` (or
+    above it, ``strict``). argparse turns the ValueError into ``argument --X: invalid
+    value`` and exit 2 before anything runs."""
+    bound = "" if low is None else f" {'>' if strict else '>='} {low:g}"
+
+    def parse(text: str) -> float:
+        value = kind(text)
+        if not math.isfinite(value) or (low is not None and (value <= low if strict
+                                                             else value < low)):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number{bound}")
+        return value
+    parse.__name__ = kind.__name__  # argparse names the type in its message
+    return parse
+
+
+FINITE, POSITIVE, NONNEGATIVE = _number(float), _number(float, 0.0, True), _number(float, 0.0)
+COUNT, SEED = _number(int, 1), _number(int, 0)
 
 
 def _generate(args: argparse.Namespace) -> tuple[World, FootstepPlan]:
@@ -50,14 +70,7 @@ def cmd_terrain(args: argparse.Namespace) -> int:
     (a :class:`PlanError`, :class:`WorldError` or :class:`RobotModelError`), a refused
     argument or an unwritable ``--out`` exits 2 in ``cli.main``, as ``cp-walking terrain
     KIND: message`` (the kind's parser sets ``command``), before anything is written."""
-    try:
-        world, plan = _generate(args)
-    except ValueError as exc:
-        # numpy refuses a negative --seed or --height (and math.ceil a NaN --length) with a
-        # plain ValueError, before any check of ours: an argument, not a bug
-        if isinstance(exc, CpWalkingError):
-            raise
-        raise CommandError(str(exc)) from exc
+    world, plan = _generate(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     made = "made by: cp-walking terrain " + " ".join(shlex.quote(a) for a in args.argv)
@@ -78,20 +91,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "walking it")
     kinds = p.add_subparsers(dest="kind", required=True)
     st = kinds.add_parser("stairs", help="count stairs of rise x run, up or --down")
-    st.add_argument("--rise", type=float, required=True, help="stair height [m]")
-    st.add_argument("--run", type=float, required=True, help="tread depth [m] = step length")
-    st.add_argument("--count", type=int, required=True, help="number of stairs")
+    st.add_argument("--rise", type=FINITE, required=True, help="stair height [m]")
+    st.add_argument("--run", type=POSITIVE, required=True, help="tread depth [m] = step length")
+    st.add_argument("--count", type=COUNT, required=True, help="number of stairs")
     sl = kinds.add_parser("slope", help="a ramp of --angle deg over --length m, up or --down")
-    sl.add_argument("--angle", type=float, required=True, help="inclination [deg]")
-    sl.add_argument("--length", type=float, required=True, help="horizontal length [m]")
-    sl.add_argument("--step-length", type=float, default=0.2, help="step length [m] "
+    sl.add_argument("--angle", type=FINITE, required=True, help="inclination [deg]")
+    sl.add_argument("--length", type=POSITIVE, required=True, help="horizontal length [m]")
+    sl.add_argument("--step-length", type=POSITIVE, default=0.2, help="step length [m] "
                     "(default 0.2, the paper's)")
     bl = kinds.add_parser("blocks", help="random blocks, tops in [0, 2 H] (+-H about H)")
-    bl.add_argument("--height", type=float, required=True, help="H [m]: tops vary by +-H")
-    bl.add_argument("--seed", type=int, required=True, help="seed of the block heights")
-    bl.add_argument("--size", type=float, default=0.25, help="block side [m] = step length "
+    bl.add_argument("--height", type=NONNEGATIVE, required=True, help="H [m]: tops vary by +-H")
+    bl.add_argument("--seed", type=SEED, required=True, help="seed of the block heights")
+    bl.add_argument("--size", type=POSITIVE, default=0.25, help="block side [m] = step length "
                     "(default 0.25)")
-    bl.add_argument("--length", type=float, default=2.0, help="length of the block field "
+    bl.add_argument("--length", type=POSITIVE, default=2.0, help="length of the block field "
                     "[m] (default 2.0)")
     from cp_walking.app.robot_args import add_robot_argument
 
