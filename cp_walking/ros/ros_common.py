@@ -15,7 +15,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar, cast
 
@@ -36,11 +36,11 @@ from rclpy.exceptions import (
     ParameterException,
 )
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from cp_walking.core.errors import ParameterError
@@ -51,6 +51,7 @@ from cp_walking.ros.errors import CdrError, LabelError, MessageError
 from cp_walking.ros.hop_trace import trace_for
 from cp_walking.ros.origin import RESOLVE_PERIOD_NS, Origin, OriginGuard, OriginPolicy
 from cp_walking.ros.rcl_take import raw_taker
+from cp_walking.ros.rclpy_private import RCL_ERRORS, wait_set
 
 # --------------------------------------------------------------------------------------------
 # QoS. Everything in the loop is RELIABLE: a reliable publisher also matches best-effort
@@ -181,6 +182,16 @@ class LoopNode(Node):
     a SingleThreadedExecutor with a bounded ``spin_once`` timeout until a stop is requested.
     """
 
+    #: :class:`LeanLoop` dispatches only the newest queued message of each subscription
+    #: when it conflates (real time); False: every queued message, in order (the recorder,
+    #: the estimator, the sim bridge)
+    conflatable: bool = True
+    #: subscriptions never conflated, also in a conflating loop (the plan revisions)
+    every_message: Collection[Subscription] = ()
+    #: subscriptions the node takes itself, kept out of the loop's wait set (the bridge's
+    #: ChainWatch)
+    polled_subscriptions: Collection[Subscription] = ()
+
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self._stop = threading.Event()
@@ -228,6 +239,11 @@ class LoopNode(Node):
             return SetParametersResult(successful=True)
         except Exception as exc:  # noqa: BLE001  (a set must never kill the node)
             return SetParametersResult(successful=False, reason=str(exc))
+
+    def after_dispatch(self) -> None:
+        """Called by :class:`LeanLoop` once per wake-up after the node's messages were
+        dispatched (override: the estimator runs the newest complete tick there); the loop
+        calls only overrides."""
 
     def check_live(self, changes: dict[str, Any]) -> None:
         """Raise :class:`ParameterError` if ``changes`` (live parameters, each valid alone)
@@ -307,6 +323,10 @@ def _used_policies(qos: QoSProfile) -> QoSProfile:
                       durability=qos.durability)
 
 
+#: what a graph query raises once the context is shutting down
+_GRAPH_QUERY_ERRORS: tuple[type[Exception], ...] = (*RCL_ERRORS, RuntimeError)
+
+
 class QosWatch:
     """Logs, once per peer, every endpoint whose QoS is incompatible with one of a node's
     subscriptions or publishers (an incompatible pair never connects and nothing else says
@@ -330,7 +350,7 @@ class QosWatch:
         for topic, peers, ours, side in pairs:
             try:
                 infos = peers(topic)
-            except (_rclpy.RCLError, _rclpy.InvalidHandle, RuntimeError):
+            except _GRAPH_QUERY_ERRORS:
                 return new  # the context is shutting down
             for info in infos:
                 key = (topic, bytes(info.endpoint_gid))
@@ -400,11 +420,10 @@ class LeanLoop:
         # a guarded subscription (an origin check) is taken with the publisher GID; a node's
         # ``polled_subscriptions`` stay out (it takes them itself: the bridge's ChainWatch)
         self._subs = [(s.handle, s.handle.pointer, s.msg_type, s.raw, s.callback,
-                       (_NEWEST if getattr(n, "conflatable", True)
-                        and s not in getattr(n, "every_message", ()) else _ALL)
-                       if self.conflate else _ONE, getattr(n, "origin_guards", {}).get(s))
+                       (_NEWEST if n.conflatable and s not in n.every_message else _ALL)
+                       if self.conflate else _ONE, n.origin_guards.get(s))
                       for n in self.nodes for s in n.subscriptions
-                      if s not in getattr(n, "polled_subscriptions", ())]
+                      if s not in n.polled_subscriptions]
         self._guards = [g for *_, g in self._subs if g is not None]
         if self._guards:
             self._take_gid = raw_taker().take
@@ -414,9 +433,9 @@ class LeanLoop:
         self._gcs = [n.stop_guard.handle for n in self.nodes]
         #: ``after_dispatch()`` of the nodes that have one, called once per wake-up after its
         #: messages were dispatched (the estimator runs the newest complete tick there)
-        self._after = [n.after_dispatch for n in self.nodes if hasattr(n, "after_dispatch")]
-        self._ws = _rclpy.WaitSet(len(self._subs), len(self._gcs), 0, 0, 0, 0,
-                                  self.nodes[0].context.handle)
+        self._after = [n.after_dispatch for n in self.nodes
+                       if type(n).after_dispatch is not LoopNode.after_dispatch]
+        self._ws = wait_set(len(self._subs), len(self._gcs), self.nodes[0].context)
         if self._trace is not None:  # one trace per loop, its topics kept across rebuilds
             self._trace_index = {s[1]: self._trace.topic_index(s[0].get_topic_name())
                                  for s in self._subs}
@@ -569,7 +588,7 @@ def flush_publishers(node: Node, budget_s: float = 0.5) -> bool:
             if not pending or time.monotonic() >= end:
                 break
             time.sleep(0.01)
-    except (_rclpy.RCLError, _rclpy.InvalidHandle):  # context already shut down
+    except RCL_ERRORS:  # context already shut down
         return False
     return not pending
 
