@@ -7,6 +7,7 @@ import pytest
 
 from cp_walking.app.end_of_run import fall_hold_ticks, run_last_tick
 from cp_walking.app.evaluation.metrics import FALL_HOLD_S
+from cp_walking.core.control.fall_detection import FallCriterion, FallEvent
 
 N, HOLD = 5000, 300
 
@@ -48,17 +49,18 @@ def test_the_hold_in_ticks() -> None:
 
 
 def test_the_launchers_observer_ends_the_run_by_the_rule() -> None:
-    """The observer's end (ticks of the run: the last tick + 1); a fall report without a tick
-    (-1) does not shorten it (the observer ends at once on it instead: walked_through)."""
+    """The observer's end (ticks of the run: the last tick + 1) from the tick of the
+    controller's fall report and the ground truth's fall."""
     observer = pytest.importorskip("cp_walking.app.launch.observer")
     obs = object.__new__(observer.Observer)  # the rule only: no ROS context needed
     obs.n, obs.fall_hold, obs.fallen_at, obs.controller_fall = N, HOLD, None, None
     assert obs.end == N
-    obs.controller_fall = (1000, "cp_outside: ...")
+    values = dict.fromkeys(FallCriterion, 0.0)
+    obs.controller_fall = (1000, FallEvent(1.0, FallCriterion.CAPTURE_POINT, values, values))
     assert obs.end == run_last_tick(N, None, 1000, HOLD) + 1 == 1301
     obs.fallen_at = 1100
     assert obs.end == 1101
-    obs.fallen_at, obs.controller_fall = 1100, (-1, "unparsed report")
+    obs.controller_fall = None
     assert obs.end == 1101
     obs.fallen_at = None
     assert obs.end == N

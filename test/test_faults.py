@@ -283,14 +283,18 @@ def test_a_fall_detected_by_the_controller_exits_1_before_the_ground_truth(
     assert m["duration_s"] == stamp_to_seconds((d["tick"] + round(FALL_HOLD_S * 1e3))
                                                * TICK_NS)
     if mode == "lockstep":
-        ref = run_walk(FALLING, "extended").metrics
+        walk = run_walk(FALLING, "extended")
+        ref = walk.metrics
         for key in ("fell", "fall_detected_by", "fall_detection", "fall_ground_truth_t",
                     "duration_s", "steps_completed", "cp_error_mean_abs_x_mm"):
             assert m[key] == ref[key], key
         assert m["fall_detected_by"] == [BY_CONTROLLER]  # the ground truth had not tripped
         assert m["sim_bridge"]["timeouts"] == 0  # commands kept coming after the detection
-        from cp_walking.app.evaluation.bag_report import report
+        from cp_walking.app.evaluation.bag_report import controller_fall, report
+        from cp_walking.ros.bags.reader import open_bag
 
+        # the recorded cp_walking_msgs/Fall carries the stage's fall record, bit for bit
+        assert controller_fall(open_bag(bag)) == (d["tick"], walk.fall)
         r = report(bag)[0]
         for key in ("fell", "fall_detected_by", "fall_detection", "fall_ground_truth_t",
                     "steps_completed"):

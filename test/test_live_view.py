@@ -236,6 +236,23 @@ class _Sink:
         self.logged.append((msg, log_time))
 
 
+def test_the_robot_label_names_the_controllers_fall_from_its_fields() -> None:
+    """The latched cp_walking_msgs/Fall: the label says the tick, the criterion, its value and
+    threshold (no text parsed)."""
+    from rclpy.serialization import serialize_message
+
+    from cp_walking.app.live_view_node import LiveViewNode
+    from cp_walking.core.control.fall_detection import FallCriterion, FallEvent
+    from cp_walking.ros.messages import fall_to_msg
+
+    values = dict.fromkeys(FallCriterion, 0.0) | {FallCriterion.TILT: 0.61234}
+    thresholds = dict.fromkeys(FallCriterion, 0.1) | {FallCriterion.TILT: 0.52}
+    node = object.__new__(LiveViewNode)  # the callback only: no ROS context needed
+    node._on_fall(bytes(serialize_message(fall_to_msg(
+        FallEvent(2.5, FallCriterion.TILT, values, thresholds)))), None)
+    assert node.fall == "fallen at tick 2500 (tilt 0.6123, limit 0.52)"
+
+
 def test_node_skips_bad_input_and_stops() -> None:
     import rclpy
     from rclpy.parameter import Parameter

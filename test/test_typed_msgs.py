@@ -1,7 +1,7 @@
 """The typed interfaces of cp_walking_msgs: core record <-> message round trips, the byte-level
 codec of the 1 kHz topics against rclpy's own serializer, the rejection of NaN and unknown codes
-naming the field, the footstep plan message, and bags of the new types read by third-party
-readers (mcap_ros2, rosbags) with the schemas and hashes rosidl generates."""
+naming the field, the footstep plan message, the fall report, and bags of the new types read by
+third-party readers (mcap_ros2, rosbags) with the schemas and hashes rosidl generates."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from cp_walking_msgs.msg import CpState, Footstep
 from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 from rclpy.serialization import deserialize_message, serialize_message
 
+from cp_walking.core.control.fall_detection import FallCriterion, FallEvent
 from cp_walking.core.errors import PlanError
 from cp_walking.core.params import CONFIG_DIR
 from cp_walking.core.plan.com_height import ComHeightKnot
@@ -284,3 +285,96 @@ def test_a_bag_of_the_new_types_is_read_by_mcap_ros2_and_rosbags(tmp_path: Path)
     assert [r.tobytes() for r in rows] == [s.to_array().tobytes() for s in states]
     plan_raw = next(iter_raw(info, ["/cp_walking/footstep_plan"]))
     assert M.plan_from_msg(deserialize(plan_raw)) == plan
+
+
+# --- the fall report: cp_walking_msgs/Fall ------------------------------------------------------
+
+
+def _fall(tick: int = 3343) -> FallEvent:
+    """A fall record as the detector makes it (every criterion, in its order)."""
+    values = {FallCriterion.CAPTURE_POINT: 0.30012345678, FallCriterion.TILT: 0.2101,
+              FallCriterion.COM_DROP: 0.0415, FallCriterion.NO_CONTACT: 0.0}
+    thresholds = {FallCriterion.CAPTURE_POINT: 0.3, FallCriterion.TILT: 0.52,
+                  FallCriterion.COM_DROP: 0.1, FallCriterion.NO_CONTACT: 0.1}
+    return FallEvent(stamp_to_seconds(tick * TICK_NS), FallCriterion.CAPTURE_POINT, values,
+                     thresholds)
+
+
+def test_the_fall_message_carries_the_stage_fall_record() -> None:
+    """The message of a fall: stamp and tick of its time, the firing criterion with its value
+    and threshold, every criterion's value and threshold in the detector's order, the text;
+    through rclpy's serializer and back the record is the same, bit for bit."""
+    from cp_walking_msgs.msg import Fall
+
+    fall = _fall()
+    msg = M.fall_to_msg(fall)
+    assert msg.tick == 3343 and M.time_to_ns(msg.header.stamp) == 3343 * TICK_NS
+    assert msg.header.frame_id == M.WORLD_FRAME
+    assert msg.criterion == Fall.CAPTURE_POINT == "capture_point"
+    assert (msg.value, msg.threshold) == (fall.value, fall.threshold) == (0.30012345678, 0.3)
+    assert list(msg.criteria) == [str(c) for c in FallCriterion] == [
+        Fall.CAPTURE_POINT, Fall.TILT, Fall.COM_DROP, Fall.NO_CONTACT]
+    assert list(msg.values) == [fall.values[c] for c in FallCriterion]
+    assert list(msg.thresholds) == [fall.thresholds[c] for c in FallCriterion]
+    assert msg.description == fall.describe()
+    back = deserialize_message(serialize_message(msg), Fall)
+    assert M.fall_from_msg(back) == (3343, fall)
+    assert M.fall_from_msg(back)[1].t == fall.t  # the state's time, exactly
+
+
+def test_the_fall_metrics_of_the_message_equal_those_of_the_record() -> None:
+    """The launcher and ``report`` (from the message) write the metrics ``run_walk`` writes
+    (from the stage's record)."""
+    from cp_walking.app.evaluation.metrics import fall_metrics
+
+    fall = _fall(1200)
+    got = fall_metrics(M.fall_from_msg(M.fall_to_msg(fall)), None)
+    assert got == fall_metrics((1200, fall), None)
+    assert got["fall_detection"] == {"tick": 1200, "t": fall.t, "criterion": "capture_point",
+                                     "message": fall.describe()}
+
+
+def test_a_bad_fall_message_is_rejected_naming_the_field() -> None:
+    good = M.fall_to_msg(_fall())
+    for change, what in (
+            (lambda m: setattr(m, "tick", 3344), "header.stamp"),
+            (lambda m: setattr(m, "criterion", "sideways"), "unknown criterion 'sideways'"),
+            (lambda m: setattr(m, "criteria", ["tilt"] * 4), "not each of"),
+            (lambda m: setattr(m, "values", [0.1]), "1 values"),
+            (lambda m: setattr(m, "value", 0.5), "value 0.5")):
+        bad = copy.deepcopy(good)
+        change(bad)
+        with pytest.raises(MessageError, match=what):
+            M.fall_from_msg(bad)
+
+
+def test_a_bag_fall_is_read_typed_and_an_old_one_is_refused_clearly(tmp_path: Path) -> None:
+    """``report`` reads the recorded Fall (rosbags decodes it with the bag's schema too); a
+    fall topic of another type (the std_msgs/String of the bags before it) is a BagError
+    naming the topic and its type, not a crash."""
+    from rosbags.highlevel import AnyReader
+    from std_msgs.msg import String
+
+    from cp_walking.app.evaluation.bag_report import controller_fall
+    from cp_walking.ros.bags.reader import BagError, open_bag
+    from cp_walking.ros.bags.writer import BagWriter
+
+    fall = _fall()
+    w = BagWriter(tmp_path / "new")
+    c = w.add_topic("/cp_walking/fall", GRAPH_TYPES[M.FALL])
+    w.write(c, 3343 * TICK_NS, bytes(serialize_message(M.fall_to_msg(fall))))
+    w.close()
+    assert controller_fall(open_bag(tmp_path / "new")) == (3343, fall)
+    with AnyReader([tmp_path / "new"]) as r:
+        (conn, _, data), = r.messages()
+        got = r.deserialize(data, conn.msgtype)
+    assert (got.tick, got.criterion, list(got.values)) == (
+        3343, "capture_point", [fall.values[c] for c in FallCriterion])
+
+    w = BagWriter(tmp_path / "old")
+    c = w.add_topic("/cp_walking/fall", "std_msgs/msg/String")
+    w.write(c, 0, bytes(serialize_message(String(data=f"tick=3343: {fall.describe()}"))))
+    w.close()
+    with pytest.raises(BagError, match="/cp_walking/fall has type std_msgs/msg/String, not "
+                                       "cp_walking_msgs/msg/Fall"):
+        controller_fall(open_bag(tmp_path / "old"))

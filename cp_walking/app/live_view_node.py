@@ -29,13 +29,13 @@ from typing import Any
 
 import foxglove
 import numpy as np
-from cp_walking_msgs.msg import CpCommand, CpState
+from cp_walking_msgs.msg import CpCommand, CpState, Fall
 from foxglove.channels import FrameTransformsChannel, SceneUpdateChannel
 from foxglove.websocket import Capability, WebSocketServer
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 
 from cp_walking.app.live_view import (
     CP_ERROR_SCHEMA,
@@ -188,7 +188,7 @@ class LiveViewNode(LoopNode):
             "state": (CpState, STATE, STATE_VIEW_QOS, self._states.append)}
         self._subs: dict[str, Subscription] = {}
         self.plan_input = PlanInput(self, REVISIONS_QOS, self.params, self._on_plan)
-        self.guarded_subscription(String, FALL, self._on_fall, LATCHED_QOS, [CP_CONTROLLER],
+        self.guarded_subscription(Fall, FALL, self._on_fall, LATCHED_QOS, [CP_CONTROLLER],
                                   "fall report")
         self.lean = LeanLoop(self, timeout_sec=0.1)
         self.lean.rebuild()
@@ -212,7 +212,9 @@ class LiveViewNode(LoopNode):
     def _on_fall(self, raw: bytes, _origin: object) -> None:
         from rclpy.serialization import deserialize_message
 
-        self.fall = f"fallen ({deserialize_message(raw, String).data[:80]})"
+        msg = deserialize_message(raw, Fall)
+        self.fall = (f"fallen at tick {msg.tick} ({msg.criterion} {msg.value:.4g}, limit "
+                     f"{msg.threshold:g})")
 
     def _drop(self, topic: str, text: str) -> None:
         """Log a skipped input, throttled per topic and kind of fault (digits removed)."""

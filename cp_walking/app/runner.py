@@ -182,6 +182,6 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     metrics["zmp_model"] = stages.whole_body.config.zmp_model
     fall = stages.cp.fall
     metrics.update(fall_metrics(None if detected is None or fall is None
-                                else (detected, fall.describe()), gt_tick))
+                                else (detected, fall), gt_tick))
     return WalkResult(log, metrics, stages.cp.gait.late_steps, tuple(schedule.pushes),
                       tuple(stages.cp.revisions), fall)

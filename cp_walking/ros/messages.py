@@ -10,7 +10,9 @@ The state and the CP command travel as the typed ``cp_walking_msgs/msg/CpState``
 ``cp_walking_msgs/msg/CpCommand`` (:data:`STATE_CODEC`, :data:`CP_COMMAND_CODEC`: the row of
 ``STATE_FIELDS`` / ``CP_COMMAND_FIELDS`` <-> the serialized message, byte level, the 1 kHz
 path; :func:`state_to_msg` and kin build message objects from the same codec). The footstep
-plan is a ``cp_walking_msgs/msg/FootstepPlan`` (:func:`plan_to_msg`, :func:`plan_from_msg`).
+plan is a ``cp_walking_msgs/msg/FootstepPlan`` (:func:`plan_to_msg`, :func:`plan_from_msg`), the
+controller's fall detection a ``cp_walking_msgs/msg/Fall`` (:func:`fall_to_msg`,
+:func:`fall_from_msg`).
 
 The joint command (``std_msgs/Float64MultiArray``, no header) carries the tick it answers in
 ``layout.dim[0].label`` as ``"tick=<k>"``; ros2_control ignores the layout.
@@ -31,6 +33,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from cp_walking.core.control.fall_detection import FallCriterion, FallEvent
 from cp_walking.core.plan.footsteps import FootstepPlan, plan_from_dict
 from cp_walking.core.sensors import NS_PER_S, TICK_NS, SensorFrame, stamp_to_seconds
 from cp_walking.core.state import (
@@ -159,6 +162,62 @@ def plan_from_msg(msg: Any) -> FootstepPlan:
                     **pose(s)} for s in msg.steps],
          "com_height": [{"t": k.t, "dz": k.dz} for k in msg.com_height]}
     return plan_from_dict({"plan": d})
+
+
+# --- fall report: cp_walking_msgs/Fall (latched, once) ------------------------------------------
+
+def fall_to_msg(fall: FallEvent) -> Any:
+    """The ``cp_walking_msgs/Fall`` of the controller's fall detection ``fall``: stamped with
+    the sim time of its tick, the tick, the criterion that fired with its value and threshold,
+    every criterion's value and threshold (in the order of
+    :class:`~cp_walking.core.control.fall_detection.FallCriterion`) and
+    :meth:`~cp_walking.core.control.fall_detection.FallEvent.describe`."""
+    from cp_walking_msgs.msg import Fall
+
+    tick = tick_of_seconds(fall.t)
+    criteria = [c for c in FallCriterion if c in fall.values]
+    msg = Fall()
+    msg.header.stamp = ns_to_time(tick * TICK_NS)
+    msg.header.frame_id = WORLD_FRAME
+    msg.tick = tick
+    msg.criterion = str(fall.criterion)
+    msg.value, msg.threshold = float(fall.value), float(fall.threshold)
+    msg.criteria = [str(c) for c in criteria]
+    msg.values = [float(fall.values[c]) for c in criteria]
+    msg.thresholds = [float(fall.thresholds[c]) for c in criteria]
+    msg.description = fall.describe()
+    return msg
+
+
+def fall_from_msg(msg: Any) -> tuple[int, FallEvent]:
+    """(tick, fall) of a ``cp_walking_msgs/Fall`` (:func:`fall_to_msg`), the fall's time the
+    stamp's (that of the states, bit for bit); MessageError naming the field if the stamp is
+    not the tick's, a criterion is unknown or missing, or the arrays or the firing criterion's
+    value and threshold disagree."""
+    what = f"{FALL} (tick {msg.tick})"
+    ns = time_to_ns(msg.header.stamp)
+    if ns != int(msg.tick) * TICK_NS:
+        raise MessageError(f"{what}: header.stamp {ns} ns is not the tick's "
+                           f"{int(msg.tick) * TICK_NS} ns")
+    names, values, thresholds = list(msg.criteria), list(msg.values), list(msg.thresholds)
+    if not len(names) == len(values) == len(thresholds):
+        raise MessageError(f"{what}: {len(names)} criteria, {len(values)} values and "
+                           f"{len(thresholds)} thresholds")
+    known = {str(c): c for c in FallCriterion}
+    for name in (*names, msg.criterion):
+        if name not in known:
+            raise MessageError(f"{what}: unknown criterion {name!r} (known: {list(known)})")
+    if sorted(names) != sorted(known) or msg.criterion not in names:
+        raise MessageError(f"{what}: criteria {names} are not each of {list(known)} once")
+    by = {known[n]: (float(v), float(th)) for n, v, th in zip(names, values, thresholds,
+                                                               strict=True)}
+    fired = known[msg.criterion]
+    if by[fired] != (float(msg.value), float(msg.threshold)):
+        raise MessageError(f"{what}: value {msg.value} and threshold {msg.threshold} are not "
+                           f"those of criterion {msg.criterion} in the arrays {by[fired]}")
+    fall = FallEvent(stamp_to_seconds(ns), fired, {c: by[c][0] for c in FallCriterion},
+                     {c: by[c][1] for c in FallCriterion})
+    return int(msg.tick), fall
 
 
 # --- state and CP command: typed messages, byte-level codec (1 kHz) -----------------------------

@@ -29,8 +29,8 @@ PUSH = "sim/push"
 #: the external force acting on a body during tick k's step (WrenchStamped stamped k, frame_id
 #: = the body; published by the sim bridge on the ticks a push acts: ground truth)
 PUSH_APPLIED = "sim/push_applied"
-#: the CP controller's fall detection (std_msgs/String "tick=<k>: <criterion>: ...", latched,
-#: once)
+#: the CP controller's fall detection (cp_walking_msgs/Fall: stamp and tick of the detection,
+#: the criterion, every criterion's value and threshold, the text; latched, once)
 FALL = "cp_walking/fall"
 #: the live parameter sets as the nodes apply them (rcl_interfaces/ParameterEvent: stamp = the
 #: tick from which the values act, node = the node's fully qualified name, changed_parameters =

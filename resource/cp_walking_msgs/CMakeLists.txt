@@ -33,6 +33,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SolePose.msg"
   "msg/CpState.msg"
   "msg/CpCommand.msg"
+  "msg/Fall.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 ament_export_dependencies(rosidl_default_runtime)

@@ -29,6 +29,7 @@ from cp_walking.app.evaluation.metrics import (
     log_from_rows,
     walk_metrics,
 )
+from cp_walking.core.control.fall_detection import FallEvent
 from cp_walking.core.errors import PlanError
 from cp_walking.core.params import DEFAULT_PARAMS_FILE, load_node_params
 from cp_walking.core.plan.footsteps import FootstepPlan, plan_from_yaml
@@ -181,20 +182,29 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
                   np.array(ticks, dtype=np.int64), math.lcm(control, sensor))
 
 
-def controller_fall(info: BagInfo) -> tuple[int, str] | None:
-    """(tick, "criterion: ...") of the controller's fall report (``cp_walking/fall``, std_msgs
-    String ``tick=<k>: <criterion>: ...``) in the bag, or None (none, or a bag recorded before
-    the topic was)."""
+#: the type of the controller's fall report (``cp_walking/fall``)
+FALL_TYPE = "cp_walking_msgs/msg/Fall"
+
+
+def controller_fall(info: BagInfo) -> tuple[int, FallEvent] | None:
+    """(tick, fall) of the controller's fall report (``cp_walking/fall``, a
+    ``cp_walking_msgs/Fall``: :func:`~cp_walking.ros.messages.fall_from_msg`) in the bag, or
+    None (none, or a bag recorded before the topic was). BagError naming the topic if it has
+    another type (a bag recorded before the typed report: a std_msgs/String) or a malformed
+    message."""
     topic = bag_topic(info, m.FALL)
     if topic not in info.topics:
         return None
+    if info.topics[topic] != FALL_TYPE:
+        raise BagError(f"{info.folder}: topic {topic} has type {info.topics[topic]}, not "
+                       f"{FALL_TYPE} (a bag recorded before the typed fall report?): the "
+                       "controller's fall cannot be read")
+    check_types(info, [topic])
     for raw in iter_raw(info, [topic]):
-        head, _, text = str(getattr(deserialize(raw), "data", "")).partition(":")
         try:
-            tick = m.label_tick([head])
-        except ValueError:
-            return None
-        return None if tick is None else (tick, text.strip())
+            return m.fall_from_msg(deserialize(raw))
+        except MessageError as exc:
+            raise BagError(f"{info.folder}: {exc}") from None
     return None
 
 

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from cp_walking.core.control.fall_detection import FallEvent
 from cp_walking.core.control.support_polygon import support_region
 from cp_walking.core.errors import InputError
 from cp_walking.core.model.robot_model import read_foot_geometry, read_world_constants
@@ -281,15 +282,17 @@ def walk_metrics(log: WalkLog, controller: str, steps_planned: int) -> dict:
     }
 
 
-def fall_metrics(detected: tuple[int, str] | None, ground_truth_tick: int | None) -> dict:
+def fall_metrics(detected: tuple[int, FallEvent] | None, ground_truth_tick: int | None
+                 ) -> dict:
     """The fall keys of the metrics of ``simulate`` and ``launch`` alike.
 
-    ``detected``: (tick, message) of the controller's fall detection (the message as
-    :meth:`~cp_walking.core.control.fall_detection.FallEvent.describe` writes it, starting
-    with the criterion); ``ground_truth_tick``: the first tick the simulator says fallen
-    (evaluation only); ticks are the 1 ms physics ticks. ``fell`` is either (a detected fall
-    stops the walk); ``fall_detected_by`` names who saw it; ``fall_detection`` is the controller's
-    (tick, t [s], criterion, message) or None; ``fall_ground_truth_t`` [s] and
+    ``detected``: (tick, fall) of the controller's fall detection (in process the stage's
+    record, in the graph the ``cp_walking/fall`` message's:
+    :func:`~cp_walking.ros.messages.fall_from_msg`); ``ground_truth_tick``: the first tick the
+    simulator says fallen (evaluation only); ticks are the 1 ms physics ticks. ``fell`` is
+    either (a detected fall stops the walk); ``fall_detected_by`` names who saw it;
+    ``fall_detection`` is the controller's (tick, t [s], criterion, message: :meth:`~cp_walking.
+    core.control.fall_detection.FallEvent.describe`) or None; ``fall_ground_truth_t`` [s] and
     ``fall_lead_time_s`` (ground truth minus detection) are None when unknown (the run
     stopped before the ground truth tripped)."""
     by = ([BY_CONTROLLER] if detected is not None else []) + (
@@ -298,10 +301,10 @@ def fall_metrics(detected: tuple[int, str] | None, ground_truth_tick: int | None
     out: dict = {"fell": bool(by), "fall_detected_by": by, "fall_detection": None,
                  "fall_ground_truth_t": gt_t, "fall_lead_time_s": None}
     if detected is not None:
-        tick, message = detected
+        tick, fall = detected
         t = stamp_to_seconds(tick * TICK_NS)
-        out["fall_detection"] = {"tick": tick, "t": t, "criterion": message.split(":", 1)[0],
-                                 "message": message}
+        out["fall_detection"] = {"tick": tick, "t": t, "criterion": str(fall.criterion),
+                                 "message": fall.describe()}
         if gt_t is not None:
             out["fall_lead_time_s"] = gt_t - t
     return out

@@ -501,8 +501,8 @@ def _say_progress(cfg: LaunchConfig, schedule: GaitSchedule, seen: int,
 def _say_falls(obs: Observer, say: Callable[[str], None]) -> None:
     """The falls seen (the controller's, the ground truth's) and the run's last tick."""
     if obs.controller_fall is not None:
-        k, text = obs.controller_fall
-        say(f"the controller detected a fall at tick {k}: {text}")
+        k, fall = obs.controller_fall
+        say(f"the controller detected a fall at tick {k}: {fall.describe()}")
     if (gt := obs.ground_truth_fall()) is not None:
         say(f"the robot fell at tick {gt} (ground truth)")
     if obs.controller_fall is not None or gt is not None:

@@ -9,13 +9,14 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import rclpy
-from cp_walking_msgs.msg import CpCommand, CpState
+from cp_walking_msgs.msg import CpCommand, CpState, Fall
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 
 from cp_walking.app.end_of_run import fall_hold_ticks, run_last_tick
 from cp_walking.app.launch.config import OBSERVER_NODE, OTHER_GRAPH, TICK
+from cp_walking.core.control.fall_detection import FallEvent
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.ros.errors import MessageError
 from cp_walking.ros.messages import (
@@ -30,7 +31,7 @@ from cp_walking.ros.messages import (
     STATE,
     STATE_CODEC,
     RecordCodec,
-    label_tick,
+    fall_from_msg,
     tick_of_seconds,
 )
 from cp_walking.ros.origin import qualified
@@ -66,8 +67,8 @@ class Observer:
         self.expect = {"state": control, "cp": control, "com": control, "gt": sensor}
         self.count = dict.fromkeys(self.rows, 0)
         self.fallen_at: int | None = None  # first tick the ground truth says fallen
-        #: (tick, "criterion: ...") of the controller's fall detection, from /fall
-        self.controller_fall: tuple[int, str] | None = None
+        #: (tick, fall) of the controller's fall detection, from /fall
+        self.controller_fall: tuple[int, FallEvent] | None = None
         self.fall_hold = fall_hold_ticks(TICK)  # ticks the run goes on after it
         self.last_tick = -1  # newest ground-truth tick
         self.last_row_ns = time.monotonic_ns()  # wall time of the newest row of any topic
@@ -78,7 +79,7 @@ class Observer:
         self._subs = [self._subscribe("state", STATE, STATE_CODEC, CpState),
                       self._subscribe("cp", CP_COMMAND, CP_COMMAND_CODEC, CpCommand),
                       self._subscribe("com", COM_COMMAND, COM_COMMAND_LAYOUT)] if metrics else []
-        self.node.guarded_subscription(String, FALL, self._on_fall, LATCHED_QOS,
+        self.node.guarded_subscription(Fall, FALL, self._on_fall, LATCHED_QOS,
                                        ["cp_controller"], "fall report")
         # The bridge starts stepping once the ground truth has its observers, so subscribe to
         # it only after the other three topics are matched: no tick is published before the
@@ -118,12 +119,14 @@ class Observer:
         return cb
 
     def _on_fall(self, raw: bytes, _origin: object) -> None:
-        """The controller's fall report, ``"tick=<k>: <criterion>: ..."``: the first one."""
-        msg = deserialize_message(raw, String)
-        head, _, text = msg.data.partition(":")
-        tick = label_tick([head]) if text else None
-        if self.controller_fall is None:
-            self.controller_fall = ((-1, msg.data) if tick is None else (tick, text.strip()))
+        """The controller's fall report (``cp_walking_msgs/Fall``): the first one; a malformed
+        one is logged and left out."""
+        if self.controller_fall is not None:
+            return
+        try:
+            self.controller_fall = fall_from_msg(deserialize_message(raw, Fall))
+        except MessageError as exc:
+            self.node.get_logger().error(f"fall report rejected: {exc}")
 
     def foreign_graph(self, wait_s: float = 0.5) -> list[str]:
         """Publishers already on the bridge's and the controller's topics before anything was
@@ -185,8 +188,7 @@ class Observer:
         """Ticks of the run: all, or up to and including the ground truth's fall or the tick
         :attr:`fall_hold` after the controller's detection
         (:func:`~cp_walking.app.end_of_run.run_last_tick`, as ``run_walk``)."""
-        reported = self.controller_fall
-        detected = reported[0] if reported is not None and reported[0] >= 0 else None
+        detected = None if self.controller_fall is None else self.controller_fall[0]
         return run_last_tick(self.n, self.fallen_at, detected, self.fall_hold) + 1
 
     def ground_truth_fall(self) -> int | None:
@@ -200,8 +202,7 @@ class Observer:
         """The ground truth reached the end of the run (its last tick, or the fall)."""
         gt = np.flatnonzero(self.expect["gt"][:self.end])
         last = int(gt[-1]) if gt.size else self.end - 1
-        return self.last_tick >= min(last, self.end - 1) or (
-            self.controller_fall is not None and self.controller_fall[0] < 0)
+        return self.last_tick >= min(last, self.end - 1)
 
     def complete(self, end: int) -> np.ndarray:
         """Per tick < ``end``: True when every observed topic delivered its row."""

@@ -113,8 +113,9 @@ class FallEvent:
 
     def describe(self) -> str:
         """One line: ``CRITERION: what VALUE UNIT (limit THRESHOLD) at t = T s [the other
-        criteria, the same way]``; the message of the log, ``/cp_walking/fall`` and the
-        metrics (which take the criterion from before the first colon)."""
+        criteria, the same way]``; the message of the log, the ``description`` of the
+        ``/cp_walking/fall`` message (``cp_walking_msgs/Fall``, which carries the values
+        themselves too) and the metrics' ``fall_detection``."""
         def part(c: FallCriterion) -> str:
             what, unit = _WHAT[c]
             deg = f" = {math.degrees(self.values[c]):.1f} deg" if unit == "rad" else ""

@@ -34,7 +34,7 @@ GRAPH_TYPES: dict[str, str] = {
     m.GROUND_TRUTH: "std_msgs/msg/Float64MultiArray",
     m.PUSH_APPLIED: "geometry_msgs/msg/WrenchStamped",  # only on the ticks a push acts
     m.LIVE_PARAMETERS: "rcl_interfaces/msg/ParameterEvent",  # only when a live set is applied
-    m.FALL: "std_msgs/msg/String",  # latched, once: the controller's fall detection
+    m.FALL: "cp_walking_msgs/msg/Fall",  # latched, once: the controller's fall detection
 }
 
 
@@ -65,7 +65,7 @@ class UnknownTypeError(CpWalkingError, LookupError):
 #: the interface package's messages (resource/cp_walking_msgs), as registered in the typestore
 CUSTOM_PACKAGE = "cp_walking_msgs"
 CUSTOM_TYPES = ("FootPose", "Footstep", "ComHeightKnot", "FootstepPlan", "SolePose", "CpState",
-                "CpCommand")
+                "CpCommand", "Fall")
 
 
 def custom_msg_dir() -> Path | None:

@@ -6,7 +6,8 @@ onto the support polygon (section IV), and the fall detection from the sensors
 (:mod:`cp_walking.core.control.fall_detection`): once it fires the gait state is FALLEN (the
 CP commands go on, with that phase, so the whole-body stage commands its safe posture), the
 node logs one error naming the criterion and the values, and says so once on
-``/cp_walking/fall`` (latched, ``tick=<k>: <criterion>: ...``). A step adjustment's plan
+``/cp_walking/fall`` (latched, a ``cp_walking_msgs/Fall``: :func:`~cp_walking.ros.messages.
+fall_to_msg`). A step adjustment's plan
 revision goes out on ``footstep_plan`` (``revision`` > 0) at the tick it is decided; the CP
 commands from the next tick on name it.
 """
@@ -14,9 +15,8 @@ commands from the next tick on name it.
 from __future__ import annotations
 
 import numpy as np
-from cp_walking_msgs.msg import CpCommand, CpState
+from cp_walking_msgs.msg import CpCommand, CpState, Fall
 from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
-from std_msgs.msg import String
 
 from cp_walking.core.control.cp_controller import CP_CONTROLLER_PARAMS
 from cp_walking.core.errors import CpWalkingError
@@ -30,6 +30,7 @@ from cp_walking.ros.messages import (
     FOOTSTEP_PLAN,
     STATE,
     STATE_CODEC,
+    fall_to_msg,
     plan_to_msg,
     tick_of_seconds,
 )
@@ -53,7 +54,7 @@ class CpControllerNode(GraphNode):
         self._published_revision = 0
         self.create_subscription(CpState, STATE, self._on_state, GRAPH_QOS,
                                  raw=True)
-        self.fall_pub = self.create_publisher(String, FALL, LATCHED_PUB_QOS)
+        self.fall_pub = self.create_publisher(Fall, FALL, LATCHED_PUB_QOS)
 
     def _on_state(self, raw: bytes) -> None:
         try:
@@ -70,9 +71,10 @@ class CpControllerNode(GraphNode):
             return
         if self.stage.fall is not None and not self._fall_reported:
             self._fall_reported = True
-            text = f"tick={tick_of_seconds(self.stage.fall.t)}: {self.stage.fall.describe()}"
-            self.fall_pub.publish(String(data=text))
-            self.get_logger().error(f"FALL detected from the sensors, {text}; gait state "
+            msg = fall_to_msg(self.stage.fall)
+            self.fall_pub.publish(msg)
+            self.get_logger().error(f"FALL detected from the sensors, tick={msg.tick}: "
+                                    f"{msg.description}; gait state "
                                     "FALLEN: no more steps, the whole-body stage moves to "
                                     "its safe posture")
 
