@@ -38,7 +38,7 @@ class ChainWatch:
                                                     raw=True)
                       for key, cls, topic in (("state", CpState, STATE),
                                               ("cp", CpCommand, CP_COMMAND))}
-        #: not in the bridge's wait set (:class:`~cp_walking.ros.ros_common.LeanLoop`)
+        #: not in the bridge's wait set (:class:`~cp_walking.ros.loop.LeanLoop`)
         node.polled_subscriptions = tuple(self._subs.values())
         # a node is named when two checks in a row find it: its input may have just resumed
         # with a burst it has not answered yet

@@ -62,13 +62,9 @@ from cp_walking.ros.messages import (
 from cp_walking.ros.node_params import check_graph
 from cp_walking.ros.nodes.graph_node import GraphNode
 from cp_walking.ros.origin import Origin
-from cp_walking.ros.ros_common import (
-    COMMAND_QOS,
-    GRAPH_QOS,
-    SENSOR_PUB_QOS,
-    ns_to_time,
-    run_node,
-)
+from cp_walking.ros.process import run_node
+from cp_walking.ros.qos import COMMAND_QOS, GRAPH_QOS, SENSOR_PUB_QOS
+from cp_walking.ros.stamps import ns_to_time
 from sim_bridge.chain_watch import ChainWatch
 from sim_bridge.command_extrapolation import CommandHistory
 from sim_bridge.config import LOCKSTEP, REALTIME, SIM_BRIDGE_PARAMS

@@ -62,7 +62,9 @@ from cp_walking.core.sensors import TICK_NS
 from cp_walking.core.state import GT
 from cp_walking.ros import messages as M
 from cp_walking.ros.cdr import decode_f64_array
-from cp_walking.ros.ros_common import GRAPH_QOS, REVISIONS_QOS, LeanLoop, LoopNode, ns_to_time
+from cp_walking.ros.loop import LeanLoop, LoopNode
+from cp_walking.ros.qos import GRAPH_QOS, REVISIONS_QOS
+from cp_walking.ros.stamps import ns_to_time
 
 FAULTS = ("commands", "wrench", "future", "joint_states", "qos", "labelled", "unlabelled",
           "forged_plan", "big_plan", "push", "big_push", "trusted_unlabelled", "params",

@@ -303,7 +303,8 @@ from cp_walking.core.params import CONFIG_DIR
 from cp_walking.core.plan.footsteps import load_plan
 from cp_walking.ros.bags.recorder_node import RecorderNode
 from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_to_msg
-from cp_walking.ros.ros_common import LATCHED_PUB_QOS, REVISIONS_QOS, LoopNode
+from cp_walking.ros.loop import LoopNode
+from cp_walking.ros.qos import LATCHED_PUB_QOS, REVISIONS_QOS
 rec = RecorderNode()
 controller = LoopNode("cp_controller")  # contained: its publishers are tapped
 rec.tap_publishers(controller)
@@ -329,7 +330,7 @@ def test_a_contained_recorder_keeps_the_planners_plan_when_the_controller_publis
     cp_controller's revisions (in the container). Tapping the controller's publisher must not
     drop the recorder's subscription, or the planner's plan is lost whenever the controller
     took it first (1 of 3 full-suite runs under load)."""
-    from test_ros_common import run_probe
+    from test_node_process import run_probe
 
     res = run_probe(TAP_PROBE, "-p", f"output:={tmp_path / 'bag'}", "-p",
                     "topics:=['/cp_walking/footstep_plan']")

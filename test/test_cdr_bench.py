@@ -13,8 +13,8 @@ from cp_walking.core.model.robot_model import JOINT_NAMES
 from cp_walking.core.sensors import TICK_NS, SensorFrame, stamp_to_seconds
 from cp_walking.ros import cdr
 from cp_walking.ros.errors import LabelError
+from cp_walking.ros.layouts import LabelledLayout
 from cp_walking.ros.messages import RawSensorFrameAssembler, RawSensorMessages
-from cp_walking.ros.ros_common import LabelledLayout
 
 RNG = np.random.default_rng(1)
 

@@ -36,7 +36,7 @@ def ticks() -> dict[int, dict[str, bytes]]:
 def _wrench(tick: int, fz: float) -> bytes:
     from geometry_msgs.msg import WrenchStamped
 
-    from cp_walking.ros.ros_common import ns_to_time
+    from cp_walking.ros.stamps import ns_to_time
 
     w = WrenchStamped()
     w.header.stamp = ns_to_time(tick * 1_000_000)

@@ -127,7 +127,7 @@ rclpy.shutdown()
 def test_a_running_node_refuses_read_only_sets_and_use_sim_time_and_takes_live_ones() -> None:
     """On the nodes themselves (rclpy's set_parameters, the path of the SetParameters
     service): refusals carry the reason, the live values reach the stage at a tick."""
-    from test_ros_common import run_probe
+    from test_node_process import run_probe
 
     # as cp-walking launch starts them: with sim time (a /clock subscription)
     res = run_probe(SET_PROBE, "--params-file", str(DEFAULT_PARAMS_FILE), "-p",

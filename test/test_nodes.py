@@ -135,7 +135,7 @@ def _controller_side(probe: _Probe) -> tuple[list, list, object]:
     from std_msgs.msg import Float64MultiArray
 
     from cp_walking.ros import messages as M
-    from cp_walking.ros.ros_common import GRAPH_QOS, SENSOR_QOS
+    from cp_walking.ros.qos import GRAPH_QOS, SENSOR_QOS
 
     n = probe.node
     joint_states: list = []
@@ -154,7 +154,7 @@ def _plan_pub(probe: _Probe):  # noqa: ANN202
     from cp_walking_msgs.msg import FootstepPlan
 
     from cp_walking.ros.messages import FOOTSTEP_PLAN
-    from cp_walking.ros.ros_common import LATCHED_QOS
+    from cp_walking.ros.qos import LATCHED_QOS
 
     return probe.named("footstep_planner").create_publisher(FootstepPlan, FOOTSTEP_PLAN,
                                                             LATCHED_QOS)
@@ -170,7 +170,7 @@ def test_estimator_and_admittance_reject_bad_input_and_keep_running(tmp_path: Pa
     from cp_walking.core.pipeline import initial_configuration
     from cp_walking.core.plan.footsteps import load_plan
     from cp_walking.ros import messages as M
-    from cp_walking.ros.ros_common import GRAPH_QOS, SENSOR_QOS
+    from cp_walking.ros.qos import GRAPH_QOS, SENSOR_QOS
     from sim_bridge.physics import JOINT_NAMES, BipedSim
     from sim_bridge.sensor_frame import read_sensor_frame
 

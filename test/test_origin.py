@@ -117,7 +117,8 @@ GUARDED_LOOP = """
 import time
 import rclpy
 from std_msgs.msg import Float64MultiArray
-from cp_walking.ros.ros_common import GRAPH_QOS, LeanLoop, LoopNode
+from cp_walking.ros.loop import LeanLoop, LoopNode
+from cp_walking.ros.qos import GRAPH_QOS
 from cp_walking.ros.rcl_take import raw_taker
 rclpy.init()
 sub, ctrl, intruder = LoopNode("probe_sub"), LoopNode("probe_ctrl"), LoopNode("intruder")

@@ -303,8 +303,8 @@ def message_codec_figures(state_row: np.ndarray, cmd_row: np.ndarray,
     decode [us] of the typed ``cp_walking_msgs`` codec (after) and of the labelled
     ``Float64MultiArray`` it replaced (before), on rows of a real walk."""
     from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS
+    from cp_walking.ros.layouts import LabelledLayout
     from cp_walking.ros.messages import CP_COMMAND_CODEC, STATE_CODEC
-    from cp_walking.ros.ros_common import LabelledLayout
 
     out = {}
     for name, fields, codec, row in (("state", STATE_FIELDS, STATE_CODEC, state_row),

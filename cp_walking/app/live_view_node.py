@@ -60,6 +60,7 @@ from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS
 from cp_walking.core.state import GT as _G
 from cp_walking.core.terrain.world import TerrainBox
 from cp_walking.ros import cdr
+from cp_walking.ros.loop import KeyedThrottle, LeanLoop, LoopNode
 from cp_walking.ros.messages import (
     CP_COMMAND,
     CP_COMMAND_CODEC,
@@ -72,17 +73,11 @@ from cp_walking.ros.messages import (
     tick_of_seconds,
 )
 from cp_walking.ros.node_params import PLAN_LIMIT_PARAMS, ROBOT_PARAM, node_robot
+from cp_walking.ros.parameters import declare_parameters
 from cp_walking.ros.plan_input import CONTROLLER as CP_CONTROLLER
 from cp_walking.ros.plan_input import PlanInput
-from cp_walking.ros.ros_common import (
-    LATCHED_QOS,
-    REVISIONS_QOS,
-    KeyedThrottle,
-    LeanLoop,
-    LoopNode,
-    declare_parameters,
-    run_node,
-)
+from cp_walking.ros.process import run_node
+from cp_walking.ros.qos import LATCHED_QOS, REVISIONS_QOS
 
 NODE_NAME = "live_view"
 DEFAULT_PORT = 8765

@@ -49,8 +49,9 @@ from cp_walking.ros.bags.reader import (
 )
 from cp_walking.ros.bags.topics import msg_class
 from cp_walking.ros.errors import MessageError
+from cp_walking.ros.loop import LeanLoop, LoopNode
 from cp_walking.ros.names import PLAN_REVISION_PUBLISHER, PUBLISHER
-from cp_walking.ros.ros_common import GRAPH_QOS, REVISIONS_QOS, SENSOR_QOS, LeanLoop, LoopNode
+from cp_walking.ros.qos import GRAPH_QOS, REVISIONS_QOS, SENSOR_QOS
 
 #: rerunnable nodes: (inputs, outputs); the plan is an input of all of them
 NODE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {

@@ -2,7 +2,7 @@
 
 Off unless the environment variable :data:`TRACE_ENV` names a directory (``cp-walking bench``
 sets it for its traced lockstep run, :mod:`cp_walking.app.waterfall`). Then each
-:class:`~cp_walking.ros.ros_common.LeanLoop` records, per dispatched message, on the system
+:class:`~cp_walking.ros.loop.LeanLoop` records, per dispatched message, on the system
 clock [ns] (the clock of the DDS timestamps, the same for all processes of one host):
 
 * ``source``: the publisher's DDS source timestamp (set inside ``publish``, after the message

@@ -49,6 +49,7 @@ from cp_walking.core.state import (
 )
 from cp_walking.ros import cdr
 from cp_walking.ros.errors import CdrError, MessageError
+from cp_walking.ros.layouts import LabelledLayout
 
 # the graph's one topic table (node-relative names), re-exported
 from cp_walking.ros.names import ALL_TOPICS as ALL_TOPICS
@@ -69,7 +70,7 @@ from cp_walking.ros.names import WRENCH as WRENCH
 from cp_walking.ros.names import namespace_of as namespace_of
 from cp_walking.ros.names import normalize_namespace as normalize_namespace
 from cp_walking.ros.names import resolve as resolve
-from cp_walking.ros.ros_common import LabelledLayout, ns_to_time, time_to_ns
+from cp_walking.ros.stamps import ns_to_time, time_to_ns
 
 IMU_FRAME = "imu_link"
 FT_FRAME = {"left": "left_foot_ft_site", "right": "right_foot_ft_site"}  # MJCF sensor sites

@@ -3,7 +3,7 @@
 The Fast DDS of the PyPI wheels has no DDS Security, so anyone who reaches the domain can
 publish on any topic. Each control input (the joint commands at the bridge, the plan at every
 node that reads it, the live pushes, and the topics the launcher observes) is therefore
-subscribed with an :class:`OriginGuard`: :class:`~cp_walking.ros.ros_common.LeanLoop` takes
+subscribed with an :class:`OriginGuard`: :class:`~cp_walking.ros.loop.LeanLoop` takes
 its messages with the publisher GID (:mod:`cp_walking.ros.rcl_take`) and the guard maps the
 GID to the publishing node (``Node.get_publishers_info_by_topic``: node name, namespace,
 ``endpoint_gid``) once per publisher. A message of a publisher that the guard's

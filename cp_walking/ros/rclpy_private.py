@@ -1,6 +1,6 @@
 """The private rclpy API this package uses, all of it, in one place.
 
-rclpy 7 (Jazzy) has no public wait set: :class:`~cp_walking.ros.ros_common.LeanLoop` uses the
+rclpy 7 (Jazzy) has no public wait set: :class:`~cp_walking.ros.loop.LeanLoop` uses the
 implementation's ``WaitSet``, as ``rclpy.wait_for_message`` does, because the public executor
 rebuilds its wait set, entity lists and coroutines on every ``spin_once``. Measured with
 ``python test/perf/bench_lockstep.py --ticks 2000`` (five processes in lockstep, 2026-12-22):
@@ -21,7 +21,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 #: what an rcl call raises once its context or entity is gone (a shutdown under way)
 RCL_ERRORS: tuple[type[Exception], ...] = (_rclpy.RCLError, _rclpy.InvalidHandle)
-#: the ``WaitSet`` methods :class:`~cp_walking.ros.ros_common.LeanLoop` calls
+#: the ``WaitSet`` methods :class:`~cp_walking.ros.loop.LeanLoop` calls
 WAIT_SET_METHODS = ("clear_entities", "add_subscription", "add_guard_condition", "wait",
                     "get_ready_entities")
 #: the subscription handle's methods and attributes the loop uses (``pointer``: the rcl

@@ -28,7 +28,7 @@ def main() -> None:
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64MultiArray
 
-    from cp_walking.ros.ros_common import GRAPH_QOS
+    from cp_walking.ros.qos import GRAPH_QOS
 
     rclpy.init()
     n = a.hops

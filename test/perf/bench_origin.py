@@ -6,7 +6,7 @@ Usage (from the repository root): .venv/bin/python test/perf/bench_origin.py [--
 
 A publisher queues ``--messages`` joint commands (12 doubles, labelled) into two
 subscriptions of another node, one plain (``raw=True``), one guarded
-(:meth:`~cp_walking.ros.ros_common.LoopNode.guarded_subscription`); each is then drained by
+(:meth:`~cp_walking.ros.loop.LoopNode.guarded_subscription`); each is then drained by
 its LeanLoop path, rounds interleaved. Prints the median and best per-message time of each, in
 microseconds (the take, the CDR copy, the dispatch to an empty callback). Not collected by
 pytest.
@@ -33,7 +33,7 @@ def main() -> None:
     from std_msgs.msg import Float64MultiArray
 
     from cp_walking.ros.cdr import encode_f64_array
-    from cp_walking.ros.ros_common import LeanLoop, LoopNode
+    from cp_walking.ros.loop import LeanLoop, LoopNode
 
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.messages,
                      reliability=ReliabilityPolicy.RELIABLE,

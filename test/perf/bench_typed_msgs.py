@@ -20,7 +20,7 @@ from cp_walking.core.params import CONFIG_DIR
 from cp_walking.core.plan.footsteps import dump_plan, load_plan, plan_from_yaml
 from cp_walking.core.state import CP_COMMAND_FIELDS, STATE_FIELDS, CpCommand, EstimatedState
 from cp_walking.ros import messages as M
-from cp_walking.ros.ros_common import LabelledLayout
+from cp_walking.ros.layouts import LabelledLayout
 
 
 def per_call(fn: Callable[[], object], n: int = 20000, repeats: int = 5) -> float:

@@ -48,7 +48,7 @@ from cp_walking.ros.bags.reader import (
     open_bag,
 )
 from cp_walking.ros.errors import LabelError, MessageError
-from cp_walking.ros.ros_common import LabelledLayout
+from cp_walking.ros.layouts import LabelledLayout
 from cp_walking.ros.stall import stalls_in_run
 
 ROW_TOPICS: dict[str, tuple[str, m.RecordCodec | LabelledLayout]] = {

@@ -19,6 +19,8 @@ from cp_walking.app.launch.config import OBSERVER_NODE, OTHER_GRAPH, TICK
 from cp_walking.core.control.fall_detection import FallEvent
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
 from cp_walking.ros.errors import MessageError
+from cp_walking.ros.layouts import LabelledLayout
+from cp_walking.ros.loop import LeanLoop, LoopNode
 from cp_walking.ros.messages import (
     COM_COMMAND,
     COM_COMMAND_LAYOUT,
@@ -35,7 +37,7 @@ from cp_walking.ros.messages import (
     tick_of_seconds,
 )
 from cp_walking.ros.origin import qualified
-from cp_walking.ros.ros_common import GRAPH_QOS, LATCHED_QOS, LabelledLayout, LeanLoop, LoopNode
+from cp_walking.ros.qos import GRAPH_QOS, LATCHED_QOS
 from cp_walking.ros.stall import PRODUCERS, StallWatch
 
 #: [s] least and most a launcher that found another graph stays visible for it

@@ -43,8 +43,10 @@ from cp_walking.ros.bags.topics import (
 )
 from cp_walking.ros.bags.writer import BagExistsError, BagWriter, ThreadedBagWriter
 from cp_walking.ros.bags.writer_process import ProcessBagWriter
+from cp_walking.ros.loop import LeanLoop, LoopNode
 from cp_walking.ros.names import PUBLISHER
-from cp_walking.ros.ros_common import LeanLoop, LoopNode, declare_parameters, run_node
+from cp_walking.ros.parameters import declare_parameters
+from cp_walking.ros.process import run_node
 
 RECORDER_PARAMS = (
     ParamSpec("output", "str", "bag folder to create (rosbag2 layout, MCAP storage)"),

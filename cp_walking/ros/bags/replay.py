@@ -34,7 +34,8 @@ def replay(info: BagInfo, rate: float = 1.0, topics: list[str] | None = None,
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    from cp_walking.ros.ros_common import flush_publishers, ns_to_time
+    from cp_walking.ros.process import flush_publishers
+    from cp_walking.ros.stamps import ns_to_time
 
     if rate <= 0 or rate != rate:
         raise ParameterError(f"--rate must be > 0, got {rate}")

@@ -6,7 +6,7 @@
 A Python counterpart of a ROS 2 component container. Each node keeps its name, its
 parameter section and its topics (``-p NODE:NAME:=VALUE`` sets one node's parameter); the
 graph is the same graph. What changes is the transport: the nodes share one
-:class:`~cp_walking.ros.ros_common.LeanLoop`, so a message one of them publishes is
+:class:`~cp_walking.ros.loop.LeanLoop`, so a message one of them publishes is
 delivered in-process by Fast DDS and taken by the next node in the same thread, without a
 context switch (a hop costs about 6 us instead of 65-120 us between processes, see
 ``test/perf/bench_hop_floor.py``). With ``sim_bridge`` among the nodes its lockstep or
@@ -30,8 +30,9 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from cp_walking.core.errors import ParameterError
+from cp_walking.ros.loop import LeanLoop
 from cp_walking.ros.nodes.graph_node import GraphNode
-from cp_walking.ros.ros_common import LeanLoop, run_nodes
+from cp_walking.ros.process import run_nodes
 
 #: node name -> (module, class) of the nodes a container can hold
 CONTAINABLE: dict[str, tuple[str, str]] = {

@@ -35,7 +35,8 @@ from cp_walking.ros.messages import (
     tick_of_seconds,
 )
 from cp_walking.ros.nodes.graph_node import GraphNode
-from cp_walking.ros.ros_common import GRAPH_QOS, LATCHED_PUB_QOS, REVISIONS_QOS, run_node
+from cp_walking.ros.process import run_node
+from cp_walking.ros.qos import GRAPH_QOS, LATCHED_PUB_QOS, REVISIONS_QOS
 
 
 class CpControllerNode(GraphNode):

@@ -13,6 +13,7 @@ from __future__ import annotations
 from cp_walking_msgs.msg import FootstepPlan as FootstepPlanMsg
 
 from cp_walking.core.errors import ParameterError
+from cp_walking.ros.loop import LoopNode
 from cp_walking.ros.messages import FOOTSTEP_PLAN, plan_to_msg
 from cp_walking.ros.node_params import (
     FOOTSTEP_PLANNER_PARAMS,
@@ -21,7 +22,9 @@ from cp_walking.ros.node_params import (
     load_planner_plan,
     plan_path,
 )
-from cp_walking.ros.ros_common import LATCHED_PUB_QOS, LoopNode, declare_parameters, run_node
+from cp_walking.ros.parameters import declare_parameters
+from cp_walking.ros.process import run_node
+from cp_walking.ros.qos import LATCHED_PUB_QOS
 
 __all__ = ["FOOTSTEP_PLANNER_PARAMS", "FootstepPlannerNode", "main"]
 

@@ -22,10 +22,12 @@ from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.model.robot_model import RobotModel
 from cp_walking.core.params import retuned
 from cp_walking.core.plan.footsteps import FootstepPlan
+from cp_walking.ros.loop import LeanLoop, LoopNode
 from cp_walking.ros.messages import LIVE_PARAMETERS, live_parameters_msg
 from cp_walking.ros.node_params import PLAN_LIMIT_PARAMS, ROBOT_PARAM, node_robot, robot_values
+from cp_walking.ros.parameters import declare_parameters
 from cp_walking.ros.plan_input import PlanInput
-from cp_walking.ros.ros_common import REVISIONS_QOS, LeanLoop, LoopNode, declare_parameters
+from cp_walking.ros.qos import REVISIONS_QOS
 
 
 class GraphNode(LoopNode):

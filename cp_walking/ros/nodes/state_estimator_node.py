@@ -25,6 +25,7 @@ from cp_walking.core.errors import CpWalkingError
 from cp_walking.core.estimation.state_estimation import STATE_ESTIMATOR_PARAMS
 from cp_walking.core.pipeline import make_estimator
 from cp_walking.core.plan.footsteps import FootstepPlan
+from cp_walking.ros.loop import KeyedThrottle
 from cp_walking.ros.messages import (
     IMU,
     JOINT_STATES,
@@ -35,13 +36,8 @@ from cp_walking.ros.messages import (
 )
 from cp_walking.ros.node_params import SENSOR_RELIABILITY_PARAM
 from cp_walking.ros.nodes.graph_node import GraphNode
-from cp_walking.ros.ros_common import (
-    GRAPH_QOS,
-    SENSOR_BEST_EFFORT_QOS,
-    SENSOR_QOS,
-    KeyedThrottle,
-    run_node,
-)
+from cp_walking.ros.process import run_node
+from cp_walking.ros.qos import GRAPH_QOS, SENSOR_BEST_EFFORT_QOS, SENSOR_QOS
 
 STALE_TICKS = 50  # ticks the other sensors run ahead without a complete tick: the silent named
 _TOPICS = {"joint_states": JOINT_STATES, "imu": IMU, "left": WRENCH["left"],

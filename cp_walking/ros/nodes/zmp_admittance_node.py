@@ -37,7 +37,8 @@ from cp_walking.ros.messages import (
 )
 from cp_walking.ros.node_params import JOINTS_PARAM, check_joints
 from cp_walking.ros.nodes.graph_node import GraphNode
-from cp_walking.ros.ros_common import GRAPH_QOS, run_node
+from cp_walking.ros.process import run_node
+from cp_walking.ros.qos import GRAPH_QOS
 
 
 class ZmpAdmittanceNode(GraphNode):

@@ -1,5 +1,6 @@
-"""ros_common: parameter validation on real rclpy nodes (one subprocess and DDS domain per
-case), the lean loop, labelled arrays and exact stamps."""
+"""The node process (ros/parameters.py, ros/process.py, ros/loop.py): parameter validation on
+real rclpy nodes (one subprocess and DDS domain per case), the lean loop, labelled arrays and
+exact stamps."""
 
 import itertools
 import math
@@ -12,20 +13,16 @@ import pytest
 from builtin_interfaces.msg import Time
 
 from cp_walking.ros.errors import LabelError
-from cp_walking.ros.ros_common import (
-    LabelledLayout,
-    ns_to_time,
-    seconds_to_ns,
-    tick_to_time,
-    time_to_ns,
-    time_to_tick,
-)
+from cp_walking.ros.layouts import LabelledLayout
+from cp_walking.ros.stamps import ns_to_time, seconds_to_ns, tick_to_time, time_to_ns, time_to_tick
 
 _DOMAINS = itertools.count()
 
 PARAM_NODE = """
 import sys
-from cp_walking.ros.ros_common import LoopNode, declare_parameters, run_node
+from cp_walking.ros.loop import LoopNode
+from cp_walking.ros.parameters import declare_parameters
+from cp_walking.ros.process import run_node
 from cp_walking.core.params import ParamSpec
 SPECS = [ParamSpec("rate", "float", "loop rate [Hz]", minimum=1.0, maximum=2000.0),
          ParamSpec("steps", "int", "number of steps", default=4, minimum=0, maximum=100),
@@ -41,7 +38,9 @@ run_node(make, sys.argv[1:])
 
 LOOP_NODE = """
 from std_msgs.msg import Float64MultiArray
-from cp_walking.ros.ros_common import SENSOR_QOS, LeanLoop, LoopNode, run_node
+from cp_walking.ros.loop import LeanLoop, LoopNode
+from cp_walking.ros.process import run_node
+from cp_walking.ros.qos import SENSOR_QOS
 class Echo(LoopNode):
     def __init__(self):
         super().__init__("lean_probe")
@@ -70,7 +69,8 @@ import rclpy
 from rcl_interfaces.srv import GetParameters
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Float64MultiArray
-from cp_walking.ros.ros_common import GRAPH_QOS, LeanLoop, LoopNode
+from cp_walking.ros.loop import LeanLoop, LoopNode
+from cp_walking.ros.qos import GRAPH_QOS
 rclpy.init()
 a, b = LoopNode("probe_a"), LoopNode("probe_b")
 a.declare_parameter("gain", 2.5)
@@ -265,7 +265,8 @@ def test_a_parameter_set_on_the_sim_bridge_is_refused_with_its_reason() -> None:
 
 HANGING_NODE = """
 import sys, time
-from cp_walking.ros.ros_common import LoopNode, run_node
+from cp_walking.ros.loop import LoopNode
+from cp_walking.ros.process import run_node
 class Stuck(LoopNode):
     def __init__(self):
         super().__init__("stuck_probe")
