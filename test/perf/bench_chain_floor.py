@@ -25,23 +25,14 @@ comes on top. Not collected by pytest.
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
 import sys
 import time
 
 import numpy as np
+from bench_hop_floor import qos, run_roles  # the same folder: the ring's QoS and runner
 
 ROLES = ("bridge", "estimator", "cp_controller", "whole_body", "observer")
 SENSOR_TOPICS = ("joint_states", "imu", "wrench_left", "wrench_right")
-
-
-def _qos():  # noqa: ANN202
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _payloads(sensors: int) -> dict[str, tuple[type, bytes]]:
@@ -96,8 +87,9 @@ def node_proc(role: str, a: argparse.Namespace) -> None:
     payloads = _payloads(a.sensors)
     wiring = _wiring(a.sensors, a.state_readers, a.observer)
     published, taken = wiring[role]
-    pubs = {t: node.create_publisher(payloads[t][0], f"/floor/{t}", _qos()) for t in published}
-    subs = {t: node.create_subscription(payloads[t][0], f"/floor/{t}", lambda _m: None, _qos(),
+    graph_qos = qos("graph")
+    pubs = {t: node.create_publisher(payloads[t][0], f"/floor/{t}", graph_qos) for t in published}
+    subs = {t: node.create_subscription(payloads[t][0], f"/floor/{t}", lambda _m: None, graph_qos,
                                         raw=True) for t in taken}
     readers = {t: sum(t in w[1] for w in wiring.values()) for t in published}
     ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
@@ -159,23 +151,10 @@ def main() -> None:
     if a.role:
         node_proc(a.role, a)
         return
-    env = dict(os.environ, ROS_DOMAIN_ID=str(40 + os.getpid() % 50),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     roles = [r for r in ROLES if r != "observer" or a.observer != "none"]
     args = ["--ticks", str(a.ticks), "--observer", a.observer, "--sensors", str(a.sensors),
             "--state-readers", str(a.state_readers)]
-    procs = [subprocess.Popen([sys.executable, __file__, *args, "--role", r], env=env)
-             for r in roles]
-    try:
-        procs[0].wait(timeout=180)
-    finally:
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                p.kill()
+    run_roles([[sys.executable, __file__, *args, "--role", r] for r in roles], timeout=180)
 
 
 if __name__ == "__main__":

@@ -85,13 +85,19 @@ def main() -> None:
     if a.role >= 0:
         node_proc(a.role, a.hops, a.ticks, a.qos)
         return
+    run_roles([[sys.executable, __file__, "--hops", str(a.hops), "--ticks", str(a.ticks),
+                "--qos", a.qos, "--role", str(i)] for i in range(a.hops)], timeout=120)
+
+
+def run_roles(commands: list[list[str]], timeout: float) -> None:
+    """Start one process per command in a domain of their own (localhost discovery), wait
+    for the first (the head, which prints the figures) at most ``timeout`` s, then stop them
+    all."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(40 + os.getpid() % 50),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    procs = [subprocess.Popen([sys.executable, __file__, "--hops", str(a.hops), "--ticks",
-                               str(a.ticks), "--qos", a.qos, "--role", str(i)], env=env)
-             for i in range(a.hops)]
+    procs = [subprocess.Popen(cmd, env=env) for cmd in commands]
     try:
-        procs[0].wait(timeout=120)
+        procs[0].wait(timeout=timeout)
     finally:
         for p in procs:
             p.terminate()
