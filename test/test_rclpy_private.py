@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 from cp_walking.ros import rclpy_private
 from cp_walking.ros.domain import free_domain
@@ -71,8 +72,6 @@ def test_every_private_rclpy_name_the_loop_uses_works_on_a_real_node() -> None:
 def test_the_module_is_the_only_user_of_rclpy_s_implementation() -> None:
     """Nothing else in the package imports ``rclpy.impl`` (the private API stays in one
     place)."""
-    from pathlib import Path
-
     root = Path(rclpy_private.__file__).resolve().parents[2]
     users = [str(p.relative_to(root)) for pkg in ("cp_walking", "sim_bridge")
              for p in (root / pkg).rglob("*.py")
