@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from cp_walking.app.end_of_run import fall_hold_ticks, run_last_tick
+from cp_walking.app.evaluation.end_of_run import fall_hold_ticks, run_last_tick
 from cp_walking.app.evaluation.metrics import FALL_HOLD_S
 from cp_walking.core.control.fall_detection import FallCriterion, FallEvent
 

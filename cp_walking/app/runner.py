@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from cp_walking.app.end_of_run import fall_hold_ticks, run_last_tick
+from cp_walking.app.evaluation.end_of_run import fall_hold_ticks, run_last_tick
 from cp_walking.app.evaluation.metrics import (
     FALL_HOLD_S,
     WalkLog,
@@ -116,7 +116,7 @@ def run_walk(plan: FootstepPlan, controller: str | None = "extended",
     YAML path (:mod:`cp_walking.description.robot`; None: the parameters', the biped).
     The walk ends at the ground truth's fall or ``fall_hold`` [s] after the controller detected
     one (the safe posture runs meanwhile), as ``cp-walking launch`` ends it
-    (:func:`~cp_walking.app.end_of_run.run_last_tick`).
+    (:func:`~cp_walking.app.evaluation.end_of_run.run_last_tick`).
     Returns the log and metrics."""
     from sim_bridge.command_extrapolation import CommandHistory
     from sim_bridge.config import SIM_BRIDGE_PARAMS  # only needed here

@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from cp_walking.app.evaluation.end_of_run import fall_hold_ticks, run_last_tick
 from cp_walking.app.evaluation.metrics import (
-    FALL_HOLD_S,
     WalkLog,
     fall_metrics,
     log_from_rows,
@@ -158,12 +158,11 @@ def load_run(info: BagInfo, params_file: str | Path = DEFAULT_PARAMS_FILE,
         (max(d) for d in found.values() if d), default=-1)
     fallen = sorted(k for k, a in found["gt"].items() if a[GT["fallen"]] > 0.5)
     fallen_at = fallen[0] if fallen else None
-    # the run ends at the ground truth's fall, or the controller's detection and its hold
-    # (the bridge steps on until the teardown: not part of the run), or its planned ticks
-    end = n_max if fallen_at is None else min(n_max, fallen_at + 1)
+    # the run ends by the loops' rule (the bridge steps on until the teardown: not part of
+    # the run)
     detected = controller_fall(info)
-    if detected is not None:
-        end = min(end, detected[0] + int(round(FALL_HOLD_S / (TICK_NS * 1e-9))) + 1)
+    end = 1 + run_last_tick(n_max, fallen_at, None if detected is None else detected[0],
+                            fall_hold_ticks(TICK_NS * 1e-9))
     # the ticks that have every row (as the launcher's metrics take them): all of them in
     # lockstep, the control ticks a real-time run with a decimated control delivered
     ticks = [k for k in sorted(found["gt"]) if k < end and all(k in d for d in found.values())]

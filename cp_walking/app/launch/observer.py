@@ -14,7 +14,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 from std_msgs.msg import Float64MultiArray
 
-from cp_walking.app.end_of_run import fall_hold_ticks, run_last_tick
+from cp_walking.app.evaluation.end_of_run import fall_hold_ticks, run_last_tick
 from cp_walking.app.launch.config import OBSERVER_NODE, OTHER_GRAPH, TICK
 from cp_walking.core.control.fall_detection import FallEvent
 from cp_walking.core.state import CP_COMMAND_FIELDS, GT, STATE_FIELDS
@@ -189,7 +189,7 @@ class Observer:
     def end(self) -> int:
         """Ticks of the run: all, or up to and including the ground truth's fall or the tick
         :attr:`fall_hold` after the controller's detection
-        (:func:`~cp_walking.app.end_of_run.run_last_tick`, as ``run_walk``)."""
+        (:func:`~cp_walking.app.evaluation.end_of_run.run_last_tick`, as ``run_walk``)."""
         detected = None if self.controller_fall is None else self.controller_fall[0]
         return run_last_tick(self.n, self.fallen_at, detected, self.fall_hold) + 1
 

@@ -1,5 +1,5 @@
-"""The end of a walk: the one rule ``run_walk`` (in process) and ``cp-walking launch`` (the
-graph's observer) both end a run by.
+"""The end of a walk: the one rule ``run_walk`` (in process), ``cp-walking launch`` (the
+graph's observer) and ``cp-walking report`` (a bag) end a run by.
 
 A run of ``n_ticks`` ticks ends early at a fall: at the tick the ground truth first says
 fallen (that tick is the run's last), or :data:`~cp_walking.app.evaluation.metrics.FALL_HOLD_S`
