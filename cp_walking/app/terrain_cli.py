@@ -13,33 +13,16 @@ from __future__ import annotations
 import argparse
 import math
 import shlex
-from collections.abc import Callable
 from pathlib import Path
 
+from cp_walking.app.arg_types import finite_number
 from cp_walking.core.plan.footsteps import FootstepPlan, dump_plan
 from cp_walking.core.terrain import generate
 from cp_walking.core.terrain.world import World, dump_world
 
-
-def _number(kind: type, low: float | None = None, strict: bool = False
-            ) -> Callable[[str], float]:
-    """An argparse type: a finite number of ``kind`` (float or int), at least ``low`` (or
-    above it, ``strict``). argparse turns the ValueError into ``argument --X: invalid
-    value`` and exit 2 before anything runs."""
-    bound = "" if low is None else f" {'>' if strict else '>='} {low:g}"
-
-    def parse(text: str) -> float:
-        value = kind(text)
-        if not math.isfinite(value) or (low is not None and (value <= low if strict
-                                                             else value < low)):
-            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number{bound}")
-        return value
-    parse.__name__ = kind.__name__  # argparse names the type in its message
-    return parse
-
-
-FINITE, POSITIVE, NONNEGATIVE = _number(float), _number(float, 0.0, True), _number(float, 0.0)
-COUNT, SEED = _number(int, 1), _number(int, 0)
+#: the argparse types of the kinds' numeric arguments
+FINITE, POSITIVE = finite_number(float), finite_number(float, 0.0, strict=True)
+NONNEGATIVE, COUNT, SEED = finite_number(float, 0.0), finite_number(int, 1), finite_number(int, 0)
 
 
 def _generate(args: argparse.Namespace) -> tuple[World, FootstepPlan]:
